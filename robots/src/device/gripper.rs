@@ -1,0 +1,1 @@
+//! Gripper and sensor traits that the skills drive. (Filled in by the simulation work.)

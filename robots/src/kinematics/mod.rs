@@ -1,0 +1,1 @@
+//! Arms from URDF (filled in by the kinematics work).

@@ -1,0 +1,1 @@
+//! Simulated world (filled in by the simulation work).
