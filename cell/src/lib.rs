@@ -1,0 +1,13 @@
+//! # sortcell: the cell binary's library
+//!
+//! - [`ipc`]: iceoryx2 services, `#[repr(C)]` payload types shared by every process, node set-up
+//!   with per-cell isolation and stale-resource cleanup.
+//! - [`orchestrator`]: the statig state machine that sequences pick, squeeze, classify, place;
+//!   the journal of outcomes; policy hot reload.
+//! - [`plot`]: SVG figures of a run (stress/strain by class, the K-eta plane with class boxes).
+//!
+//! The `sortcell` binary (main.rs) wires these into processes and subcommands.
+
+pub mod ipc;
+pub mod orchestrator;
+pub mod plot;
