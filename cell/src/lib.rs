@@ -1,5 +1,6 @@
 //! # sortcell: the cell binary's library
 //!
+//! - [`config`]: the cell configuration YAML, validated (line/column errors, IK reachability).
 //! - [`ipc`]: iceoryx2 services, `#[repr(C)]` payload types shared by every process, node set-up
 //!   with per-cell isolation and stale-resource cleanup.
 //! - [`orchestrator`]: the statig state machine that sequences pick, squeeze, classify, place;
@@ -8,6 +9,7 @@
 //!
 //! The `sortcell` binary (main.rs) wires these into processes and subcommands.
 
+pub mod config;
 pub mod ipc;
 pub mod orchestrator;
 pub mod plot;

@@ -1,0 +1,480 @@
+//! The cell configuration (`config/cell.yaml`, `config/cell_ur10.yaml`).
+//!
+//! [`CellConfig::from_yaml_str`] parses and validates a config: unknown keys, wrong types and bad
+//! values are errors with the file, line and column ([`ConfigError`]); every pose is checked for
+//! reachability by IK on the arm's URDF chain, so a bin out of reach fails at start-up.
+//! Paths inside the config (policy, journal, output folder) are relative to the working
+//! directory, like the paths given on the command line.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use robots::device::Device;
+use robots::kinematics::{check_reachable, Arm, ArmModel};
+use serde::Deserialize;
+use serde_saphyr::Spanned;
+
+/// Which gripper or sensor does the squeezing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gripper {
+    Robotiq2F85,
+    OnRobotRg6,
+    RobotiqFt300,
+}
+
+impl Gripper {
+    pub const ALL: [Gripper; 3] = [
+        Gripper::Robotiq2F85,
+        Gripper::OnRobotRg6,
+        Gripper::RobotiqFt300,
+    ];
+
+    /// The config name: `robotiq_2f85`, `onrobot_rg6`, `robotiq_ft300`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Gripper::Robotiq2F85 => "robotiq_2f85",
+            Gripper::OnRobotRg6 => "onrobot_rg6",
+            Gripper::RobotiqFt300 => "robotiq_ft300",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Gripper> {
+        Gripper::ALL.into_iter().find(|g| g.name() == name)
+    }
+
+    /// The device whose recordings the estimator receives.
+    pub fn device(self) -> Device {
+        match self {
+            Gripper::Robotiq2F85 => Device::Robotiq2F85,
+            Gripper::OnRobotRg6 => Device::OnRobotRg6,
+            Gripper::RobotiqFt300 => Device::RobotiqFt300,
+        }
+    }
+
+    /// The arm the study mounted this device on.
+    pub fn arm(self) -> ArmModel {
+        match self {
+            Gripper::Robotiq2F85 => ArmModel::KinovaGen3,
+            Gripper::OnRobotRg6 | Gripper::RobotiqFt300 => ArmModel::Ur10,
+        }
+    }
+}
+
+/// A configuration error: where and what.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigError {
+    pub file: String,
+    pub line: u64,
+    pub column: u64,
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}:{}:{}: {}",
+            self.file, self.line, self.column, self.message
+        )
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// A TCP pose in the arm's `base_link` frame.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseFile {
+    position_m: [f64; 3],
+    quat_wxyz: [f64; 4],
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SqueezeFile {
+    speed_mm_s: Spanned<f64>,
+    target_strain: Spanned<f64>,
+    force_limit_n: Spanned<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PosesFile {
+    pick: Spanned<PoseFile>,
+    approach_height_m: Spanned<f64>,
+    bins: Spanned<BTreeMap<String, Spanned<PoseFile>>>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimeoutsFile {
+    object_s: Spanned<f64>,
+    pick_s: Spanned<f64>,
+    squeeze_s: Spanned<f64>,
+    estimate_s: Spanned<f64>,
+    place_s: Spanned<f64>,
+    node_start_s: Spanned<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CellFile {
+    cell: Spanned<String>,
+    arm: Spanned<String>,
+    gripper: Spanned<String>,
+    policy: String,
+    squeeze: SqueezeFile,
+    poses: PosesFile,
+    timeouts: TimeoutsFile,
+    service_prefix: Spanned<String>,
+    journal: String,
+    out_dir: String,
+}
+
+/// Squeeze parameters sent to the gripper.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SqueezeParams {
+    pub speed_mm_s: f64,
+    pub target_strain: f64,
+    pub force_limit_n: f64,
+}
+
+/// Wall-clock timeouts of each phase (simulated time runs as fast as the machine allows, so a
+/// dead or stalled process is detected on the wall clock).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timeouts {
+    pub object_s: f64,
+    pub pick_s: f64,
+    pub squeeze_s: f64,
+    pub estimate_s: f64,
+    pub place_s: f64,
+    pub node_start_s: f64,
+}
+
+/// A validated cell configuration.
+#[derive(Clone, Debug)]
+pub struct CellConfig {
+    pub cell: String,
+    pub arm: ArmModel,
+    pub gripper: Gripper,
+    pub policy: String,
+    pub squeeze: SqueezeParams,
+    pub base_from_pick: Isometry3<f64>,
+    pub approach_height_m: f64,
+    /// Bin name → TCP pose over the bin; always holds `reject`.
+    pub base_from_bins: BTreeMap<String, Isometry3<f64>>,
+    pub timeouts: Timeouts,
+    pub service_prefix: String,
+    pub journal: String,
+    pub out_dir: String,
+}
+
+impl CellConfig {
+    /// Parses and validates a config; `file` names it in errors.
+    pub fn from_yaml_str(text: &str, file: &str) -> Result<CellConfig, ConfigError> {
+        let raw: CellFile = serde_saphyr::from_str(text).map_err(|e| yaml_error(file, &e))?;
+        let at = |loc: &serde_saphyr::Location, message: String| ConfigError {
+            file: file.to_string(),
+            line: loc.line(),
+            column: loc.column(),
+            message,
+        };
+        let arm = ArmModel::from_name(&raw.arm.value).map_err(|_| {
+            at(
+                &raw.arm.referenced,
+                format!("arm: unknown arm '{}' (kinova_gen3, ur10)", raw.arm.value),
+            )
+        })?;
+        let gripper = Gripper::from_name(&raw.gripper.value).ok_or_else(|| {
+            at(
+                &raw.gripper.referenced,
+                format!(
+                    "gripper: unknown gripper '{}' (robotiq_2f85, onrobot_rg6, robotiq_ft300)",
+                    raw.gripper.value
+                ),
+            )
+        })?;
+        if gripper.arm() != arm {
+            return Err(at(
+                &raw.gripper.referenced,
+                format!(
+                    "gripper: {} is mounted on the {}, not the {}",
+                    gripper.name(),
+                    gripper.arm().name(),
+                    arm.name()
+                ),
+            ));
+        }
+        let name_ok = |s: &str| {
+            !s.is_empty()
+                && s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        for (key, value) in [("cell", &raw.cell), ("service_prefix", &raw.service_prefix)] {
+            if !name_ok(&value.value) {
+                return Err(at(
+                    &value.referenced,
+                    format!(
+                        "{key}: '{}' must be non-empty letters, digits, '_' or '-'",
+                        value.value
+                    ),
+                ));
+            }
+        }
+        let positive = |key: &str, v: &Spanned<f64>| {
+            if v.value.is_finite() && v.value > 0.0 {
+                Ok(v.value)
+            } else {
+                Err(at(
+                    &v.referenced,
+                    format!("{key}: must be a positive number, got {}", v.value),
+                ))
+            }
+        };
+        let s = &raw.squeeze;
+        let squeeze = SqueezeParams {
+            speed_mm_s: positive("squeeze.speed_mm_s", &s.speed_mm_s)?,
+            target_strain: positive("squeeze.target_strain", &s.target_strain)?,
+            force_limit_n: positive("squeeze.force_limit_n", &s.force_limit_n)?,
+        };
+        if squeeze.target_strain >= 1.0 {
+            return Err(at(
+                &s.target_strain.referenced,
+                format!(
+                    "squeeze.target_strain: must be below 1, got {}",
+                    squeeze.target_strain
+                ),
+            ));
+        }
+        let t = &raw.timeouts;
+        let timeouts = Timeouts {
+            object_s: positive("timeouts.object_s", &t.object_s)?,
+            pick_s: positive("timeouts.pick_s", &t.pick_s)?,
+            squeeze_s: positive("timeouts.squeeze_s", &t.squeeze_s)?,
+            estimate_s: positive("timeouts.estimate_s", &t.estimate_s)?,
+            place_s: positive("timeouts.place_s", &t.place_s)?,
+            node_start_s: positive("timeouts.node_start_s", &t.node_start_s)?,
+        };
+        let approach_height_m = positive("poses.approach_height_m", &raw.poses.approach_height_m)?;
+        let pose = |key: &str, p: &Spanned<PoseFile>| {
+            to_isometry(&p.value).map_err(|m| at(&p.referenced, format!("{key}: {m}")))
+        };
+        let base_from_pick = pose("poses.pick", &raw.poses.pick)?;
+        let mut base_from_bins = BTreeMap::new();
+        for (name, p) in &raw.poses.bins.value {
+            base_from_bins.insert(name.clone(), pose(&format!("poses.bins.{name}"), p)?);
+        }
+        if !base_from_bins.contains_key("reject") {
+            return Err(at(
+                &raw.poses.bins.referenced,
+                "poses.bins: needs a 'reject' bin".to_string(),
+            ));
+        }
+        let config = CellConfig {
+            cell: raw.cell.value,
+            arm,
+            gripper,
+            policy: raw.policy,
+            squeeze,
+            base_from_pick,
+            approach_height_m,
+            base_from_bins,
+            timeouts,
+            service_prefix: raw.service_prefix.value,
+            journal: raw.journal,
+            out_dir: raw.out_dir,
+        };
+        let arm_chain = arm
+            .load()
+            .map_err(|e| at(&raw.arm.referenced, format!("arm: {e}")))?;
+        if let Err(unreachable) = config.check_reachable(&arm_chain) {
+            let name = unreachable.0;
+            let loc = if name == "pick" || name == "approach" {
+                raw.poses.pick.referenced
+            } else {
+                raw.poses
+                    .bins
+                    .value
+                    .get(&name)
+                    .map_or(raw.poses.bins.referenced, |p| p.referenced)
+            };
+            return Err(at(&loc, unreachable.1));
+        }
+        Ok(config)
+    }
+
+    /// The named TCP poses the cell visits, in visiting order: approach, pick, then each bin
+    /// (approach is `approach_height_m` above the pick pose, along base z).
+    pub fn named_poses(&self) -> Vec<(String, Isometry3<f64>)> {
+        let mut poses = vec![
+            ("approach".to_string(), self.base_from_approach()),
+            ("pick".to_string(), self.base_from_pick),
+        ];
+        poses.extend(self.base_from_bins.iter().map(|(n, p)| (n.clone(), *p)));
+        poses
+    }
+
+    /// The pose above the pick pose.
+    pub fn base_from_approach(&self) -> Isometry3<f64> {
+        let mut approach = self.base_from_pick;
+        approach.translation.vector.z += self.approach_height_m;
+        approach
+    }
+
+    /// Checks every pose by IK from the arm's home; on failure, the pose name and the message.
+    fn check_reachable(&self, arm: &Arm) -> Result<(), (String, String)> {
+        let poses = self.named_poses();
+        // Each pose is solved from home, as the cell may come to any bin from the pick pose.
+        for (name, pose) in &poses {
+            if let Err(e) = check_reachable(arm, &[(name.as_str(), *pose)], arm.home_rad()) {
+                return Err((name.clone(), format!("poses.{name}: {e}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn to_isometry(pose: &PoseFile) -> Result<Isometry3<f64>, String> {
+    let [x, y, z] = pose.position_m;
+    let [w, qx, qy, qz] = pose.quat_wxyz;
+    if !pose
+        .position_m
+        .iter()
+        .chain(&pose.quat_wxyz)
+        .all(|v| v.is_finite())
+    {
+        return Err("position_m and quat_wxyz must be finite".to_string());
+    }
+    let norm = (w * w + qx * qx + qy * qy + qz * qz).sqrt();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Err(format!(
+            "quat_wxyz must be a unit quaternion (norm {norm:.4})"
+        ));
+    }
+    let rotation = UnitQuaternion::from_quaternion(Quaternion::new(w, qx, qy, qz));
+    Ok(Isometry3::from_parts(Translation3::new(x, y, z), rotation))
+}
+
+/// A serde-saphyr error as a [`ConfigError`] (its message carries line and column; we also
+/// extract them when the message starts with `line L column C`).
+pub fn yaml_error(file: &str, error: &serde_saphyr::Error) -> ConfigError {
+    let text = error.to_string();
+    let (line, column) = parse_line_column(&text).unwrap_or((0, 0));
+    let first = text
+        .lines()
+        .next()
+        .unwrap_or("")
+        .trim_start_matches("error: ")
+        .to_string();
+    let message = match first.split_once(": ") {
+        Some((prefix, rest)) if prefix.starts_with("line ") => rest.to_string(),
+        _ => first,
+    };
+    ConfigError {
+        file: file.to_string(),
+        line,
+        column,
+        message,
+    }
+}
+
+fn parse_line_column(text: &str) -> Option<(u64, u64)> {
+    let rest = text.split("line ").nth(1)?;
+    let mut words = rest.split_whitespace();
+    let line = words.next()?.parse().ok()?;
+    if words.next()? != "column" {
+        return None;
+    }
+    let column = words.next()?.trim_end_matches(':').parse().ok()?;
+    Some((line, column))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    const GEN3: &str = include_str!("../../config/cell.yaml");
+    const UR10: &str = include_str!("../../config/cell_ur10.yaml");
+
+    #[test]
+    fn shipped_configs_load_and_are_reachable() {
+        let gen3 = CellConfig::from_yaml_str(GEN3, "config/cell.yaml").unwrap();
+        assert_eq!(gen3.arm, ArmModel::KinovaGen3);
+        assert_eq!(gen3.gripper, Gripper::Robotiq2F85);
+        assert_eq!(gen3.squeeze.speed_mm_s, 1.6);
+        for bin in ["paper", "plastic", "metal", "too_stiff", "reject"] {
+            assert!(gen3.base_from_bins.contains_key(bin), "{bin}");
+        }
+        let ur10 = CellConfig::from_yaml_str(UR10, "config/cell_ur10.yaml").unwrap();
+        assert_eq!(ur10.arm, ArmModel::Ur10);
+    }
+
+    fn replace(text: &str, from: &str, to: &str) -> String {
+        assert!(text.contains(from), "{from}");
+        text.replacen(from, to, 1)
+    }
+
+    fn line_of(text: &str, needle: &str) -> u64 {
+        text.lines().position(|l| l.contains(needle)).unwrap() as u64 + 1
+    }
+
+    #[test]
+    fn unknown_key_names_line_and_column() {
+        let bad = replace(
+            GEN3,
+            "  target_strain:",
+            "  target_stain: 0.5\n  target_strain:",
+        );
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert_eq!(err.line, line_of(&bad, "target_stain"), "{err}");
+        assert!(err.message.contains("target_stain"), "{err}");
+        assert!(err.to_string().starts_with("cell.yaml:"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_their_line() {
+        let bad = replace(GEN3, "speed_mm_s: 1.6", "speed_mm_s: -1.6");
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert_eq!(err.line, line_of(&bad, "speed_mm_s"), "{err}");
+        assert!(err.message.contains("positive"), "{err}");
+
+        let bad = replace(GEN3, "gripper: robotiq_2f85", "gripper: onrobot_rg6");
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert!(err.message.contains("mounted on the ur10"), "{err}");
+
+        let bad = replace(GEN3, "speed_mm_s: 1.6", "speed_mm_s: fast");
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert_eq!(err.line, line_of(&bad, "speed_mm_s"), "{err}");
+    }
+
+    #[test]
+    fn a_bin_out_of_reach_is_refused_at_load() {
+        let metal_line = line_of(GEN3, "    metal:");
+        let mut lines: Vec<String> = GEN3.lines().map(str::to_string).collect();
+        // The metal bin moves 5 m away: no arm of this cell reaches it.
+        lines[metal_line as usize - 1] =
+            "    metal: {position_m: [5.0, 0.0, 0.2], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}".to_string();
+        let bad = lines.join("\n");
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert!(
+            err.message.contains("metal") && err.message.contains("unreachable"),
+            "{err}"
+        );
+        assert_eq!(err.line, metal_line, "{err}");
+    }
+
+    #[test]
+    fn a_config_without_reject_bin_is_refused() {
+        let reject_line = line_of(GEN3, "    reject:");
+        let lines: Vec<&str> = GEN3
+            .lines()
+            .enumerate()
+            .filter(|(i, _)| *i as u64 + 1 != reject_line)
+            .map(|(_, l)| l)
+            .collect();
+        let err = CellConfig::from_yaml_str(&lines.join("\n"), "cell.yaml").unwrap_err();
+        assert!(err.message.contains("reject"), "{err}");
+    }
+}
