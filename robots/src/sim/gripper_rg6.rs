@@ -1,0 +1,252 @@
+//! Simulated OnRobot RG6 on the UR10.
+//!
+//! [`GripperRg6`] cannot close continuously with force feedback. As in the study it closes in
+//! 1 mm steps until the "force threshold reached" flag comes up, reports the width and the
+//! threshold (raw, uncalibrated newtons), raises the threshold by 1 N and goes on, from 25 N to
+//! 120 N. It reports nothing else: one sample per threshold reached, widths on a whole-mm grid,
+//! efforts the integer thresholds 25..=120; no release curve (it opens without streaming).
+//!
+//! The object's true force maps to the raw reading through the inverse calibration
+//! ([`onrobot_rg6::force_to_raw_n`]) after 0.05 N of force noise. The steps are quasi-static (the
+//! jaws stand still while the flag is read), so the force carries no rate term. Timing: each
+//! 1 mm step takes [`STEP_PERIOD_S`], each threshold raise [`THRESHOLD_PERIOD_S`]; the commanded
+//! speed is checked but not used (the RG6 gives no velocity).
+
+use crate::device::gripper::{Gripper, GripperError, SqueezeCommand, SqueezeReport, StopReason};
+use crate::device::{onrobot_rg6, Device, RawSample};
+
+use super::noise::{Noise, FORCE_NOISE_N};
+use super::object::SimObject;
+
+/// Duration of one 1 mm closing step with its flag read.
+pub const STEP_PERIOD_S: f64 = 0.2;
+/// Duration of one threshold raise (a new command at the same width).
+pub const THRESHOLD_PERIOD_S: f64 = 0.1;
+
+/// A simulated RG6 with an optional object between its jaws.
+#[derive(Clone, Debug)]
+pub struct GripperRg6 {
+    width_mm: f64,
+    object: Option<SimObject>,
+    noise: Noise,
+}
+
+impl GripperRg6 {
+    /// Open and empty; measurement noise deterministic for `seed`.
+    pub fn new(seed: u64) -> GripperRg6 {
+        GripperRg6 {
+            width_mm: onrobot_rg6::MAX_WIDTH_MM,
+            object: None,
+            noise: Noise::new(seed),
+        }
+    }
+
+    /// The same device with noise-free measurements (quantisation stays).
+    pub fn without_noise(mut self) -> Self {
+        self.noise = Noise::silent();
+        self
+    }
+
+    /// Places an object between the jaws (replacing any); returns the previous one.
+    pub fn place(&mut self, object: SimObject) -> Option<SimObject> {
+        self.object.replace(object)
+    }
+
+    pub fn take(&mut self) -> Option<SimObject> {
+        self.object.take()
+    }
+
+    pub fn object(&self) -> Option<&SimObject> {
+        self.object.as_ref()
+    }
+}
+
+impl Gripper for GripperRg6 {
+    fn device(&self) -> Device {
+        Device::OnRobotRg6
+    }
+
+    fn width_mm(&self) -> f64 {
+        self.width_mm
+    }
+
+    fn move_to_width(&mut self, width_mm: f64) -> Result<(), GripperError> {
+        let max_mm = onrobot_rg6::MAX_WIDTH_MM;
+        if !(0.0..=max_mm).contains(&width_mm) {
+            return Err(GripperError::WidthOutOfRange {
+                device: Device::OnRobotRg6,
+                width_mm,
+                max_mm,
+            });
+        }
+        self.width_mm = width_mm;
+        if let Some(o) = self.object.as_mut() {
+            o.step(width_mm, 0.0, 1.0);
+        }
+        Ok(())
+    }
+
+    fn open(&mut self) -> Result<(), GripperError> {
+        self.move_to_width(onrobot_rg6::MAX_WIDTH_MM)
+    }
+
+    fn squeeze(
+        &mut self,
+        cmd: &SqueezeCommand,
+        on_sample: &mut dyn FnMut(RawSample),
+    ) -> Result<SqueezeReport, GripperError> {
+        cmd.validate(Device::OnRobotRg6)?;
+        let start_mm = self.width_mm;
+        // The steps run on a whole-mm grid below the start width.
+        let mut gap = start_mm.floor();
+        let mut threshold = onrobot_rg6::THRESHOLD_START_N;
+        let mut l0 = cmd.thickness_mm;
+        let (mut t, mut samples, mut peak_force_n) = (0.0_f64, 0_usize, 0.0_f64);
+        let mut dt = STEP_PERIOD_S;
+        let stop = loop {
+            let force_n = self.object.as_mut().map_or(0.0, |o| {
+                o.step_force_n(gap, 0.0, dt, onrobot_rg6::PAD_AREA_MM2)
+            });
+            let raw = onrobot_rg6::force_to_raw_n(force_n + self.noise.gaussian(FORCE_NOISE_N));
+            if raw >= threshold {
+                on_sample(RawSample {
+                    time_s: t,
+                    width_mm: gap,
+                    effort: threshold,
+                });
+                samples += 1;
+                let calibrated_n = onrobot_rg6::raw_to_force_n(threshold);
+                peak_force_n = peak_force_n.max(calibrated_n);
+                l0 = l0.or(Some(gap));
+                if cmd.stop.force_limit_n.is_some_and(|f| calibrated_n >= f) {
+                    break StopReason::ForceLimit;
+                }
+                threshold += onrobot_rg6::THRESHOLD_STEP_N;
+                if threshold > onrobot_rg6::THRESHOLD_END_N {
+                    break StopReason::DeviceLimit;
+                }
+                dt = THRESHOLD_PERIOD_S;
+                t += dt;
+                continue;
+            }
+            let next = gap - onrobot_rg6::STEP_MM;
+            if let (Some(l0), Some(target)) = (l0, cmd.stop.target_strain) {
+                if (l0 - gap) / l0 >= target {
+                    break StopReason::TargetStrain;
+                }
+            }
+            if next < 0.0 {
+                break StopReason::FullyClosed;
+            }
+            gap = next;
+            dt = STEP_PERIOD_S;
+            t += dt;
+        };
+        // Open back to the start width without streaming.
+        let min_width_mm = gap;
+        let travel_s = (start_mm - gap) / onrobot_rg6::STEP_MM * STEP_PERIOD_S;
+        if let Some(o) = self.object.as_mut() {
+            o.step(start_mm, 0.0, travel_s);
+        }
+        Ok(SqueezeReport {
+            samples,
+            duration_s: t + travel_s,
+            stop,
+            min_width_mm,
+            peak_force_n,
+        })
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::device::gripper::StopCondition;
+    use crate::sim::material::{HuntCrossley, Law, Material, Spread};
+
+    fn box_like() -> Material {
+        Material {
+            name: "box".into(),
+            class: Some("paper".into()),
+            law: Law::HuntCrossley(HuntCrossley {
+                k_pa: 150000.0,
+                eta_pa_s: 1000.0,
+                n: 1.2,
+            }),
+            thickness_mm: 60.0,
+            face_mm: None,
+            spread: Spread::NONE,
+            elastic_limit_strain: None,
+            recovery_mm_s: None,
+        }
+    }
+
+    fn run(stop: StopCondition) -> (Vec<RawSample>, SqueezeReport, GripperRg6) {
+        let mut g = GripperRg6::new(5);
+        g.place(SimObject::nominal(&box_like()));
+        g.move_to_width(65.4).unwrap();
+        let cmd = SqueezeCommand {
+            speed_mm_s: 10.0,
+            stop,
+            thickness_mm: Some(60.0),
+        };
+        let mut samples = Vec::new();
+        let report = g.squeeze(&cmd, &mut |s| samples.push(s)).unwrap();
+        (samples, report, g)
+    }
+
+    #[test]
+    fn reports_only_at_thresholds_on_the_mm_grid() {
+        let (samples, report, g) = run(StopCondition {
+            target_strain: Some(0.95),
+            force_limit_n: None,
+        });
+        assert_eq!(report.stop, StopReason::DeviceLimit);
+        assert_eq!(samples.len(), 96);
+        for (i, s) in samples.iter().enumerate() {
+            assert_eq!(s.effort, 25.0 + i as f64);
+            assert_eq!(s.width_mm, s.width_mm.round());
+        }
+        for w in samples.windows(2) {
+            let step = w[0].width_mm - w[1].width_mm;
+            assert!(step >= 0.0 && step == step.round(), "{step}");
+            assert!(w[1].time_s > w[0].time_s);
+        }
+        // Each threshold is reached at the first whole-mm gap whose raw force exceeds it.
+        for s in &samples {
+            let mut probe = SimObject::nominal(&box_like());
+            let at = |o: &mut SimObject, gap: f64| {
+                onrobot_rg6::force_to_raw_n(o.step_force_n(
+                    gap,
+                    0.0,
+                    0.0,
+                    onrobot_rg6::PAD_AREA_MM2,
+                ))
+            };
+            assert!(at(&mut probe, s.width_mm) >= s.effort - 0.5, "{s:?}");
+            assert!(at(&mut probe, s.width_mm + 1.0) < s.effort + 0.5, "{s:?}");
+        }
+        assert_eq!(g.width_mm(), 65.4);
+    }
+
+    #[test]
+    fn stops_at_force_limit_and_strain() {
+        let (samples, report, _) = run(StopCondition {
+            target_strain: None,
+            force_limit_n: Some(50.0),
+        });
+        assert_eq!(report.stop, StopReason::ForceLimit);
+        let last = samples[samples.len() - 1];
+        assert!(onrobot_rg6::raw_to_force_n(last.effort) >= 50.0);
+        assert!(onrobot_rg6::raw_to_force_n(last.effort - 1.0) < 50.0);
+
+        let (samples, report, _) = run(StopCondition {
+            target_strain: Some(0.2),
+            force_limit_n: None,
+        });
+        assert_eq!(report.stop, StopReason::TargetStrain);
+        assert!(samples.iter().all(|s| s.width_mm >= 48.0));
+        assert_eq!(report.min_width_mm, 48.0);
+    }
+}

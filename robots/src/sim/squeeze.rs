@@ -1,0 +1,93 @@
+//! The constant-speed compression/release cycle shared by the continuously closing devices
+//! (2F-85 and the FT300 press): close at the commanded speed, sample at a fixed period, reverse
+//! when the stop condition holds, open at the same speed back to the start width.
+//!
+//! [`ContinuousCycle`] holds the device's constants; [`ContinuousCycle::run`] steps the object
+//! once per sample and leaves the device-specific readout (quantisation, noise) to a closure.
+
+use crate::device::gripper::{SqueezeCommand, SqueezeReport, StopReason};
+use crate::device::RawSample;
+
+use super::object::SimObject;
+
+/// Calibrated force (N) above which a device without a given thickness takes the width as L0.
+pub const CONTACT_FORCE_N: f64 = 0.5;
+
+/// One device's constant-speed cycle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ContinuousCycle {
+    pub speed_mm_s: f64,
+    pub period_s: f64,
+    pub pad_area_mm2: f64,
+    /// True force (N) at which the device stops by itself (grip force, sensor range).
+    pub device_force_limit_n: f64,
+}
+
+impl ContinuousCycle {
+    /// Runs one cycle from `start_mm`. `measure(time_s, gap_mm, true_force_n)` returns the sample
+    /// as the device reports it and the calibrated force (N) the device's stop logic sees.
+    pub fn run(
+        &self,
+        mut object: Option<&mut SimObject>,
+        start_mm: f64,
+        cmd: &SqueezeCommand,
+        measure: &mut dyn FnMut(f64, f64, f64) -> (RawSample, f64),
+        on_sample: &mut dyn FnMut(RawSample),
+    ) -> SqueezeReport {
+        let (v, dt) = (self.speed_mm_s, self.period_s);
+        let mut l0 = cmd.thickness_mm;
+        let mut stop: Option<StopReason> = None;
+        let (mut k, mut gap, mut samples) = (0_u64, start_mm, 0_usize);
+        let (mut min_width_mm, mut peak_force_n) = (start_mm, 0.0_f64);
+        loop {
+            let t = k as f64 * dt;
+            let rate = if stop.is_none() { v } else { -v };
+            let true_force_n = object
+                .as_deref_mut()
+                .map_or(0.0, |o| o.step_force_n(gap, rate, dt, self.pad_area_mm2));
+            let (sample, force_n) = measure(t, gap, true_force_n);
+            on_sample(sample);
+            samples += 1;
+            min_width_mm = min_width_mm.min(sample.width_mm);
+            peak_force_n = peak_force_n.max(force_n);
+            match stop {
+                None => {
+                    if l0.is_none() && force_n > CONTACT_FORCE_N {
+                        l0 = Some(gap);
+                    }
+                    let strain_reached = match (l0, cmd.stop.target_strain) {
+                        (Some(l0), Some(target)) => (l0 - gap) / l0 >= target,
+                        _ => false,
+                    };
+                    stop = if strain_reached {
+                        Some(StopReason::TargetStrain)
+                    } else if cmd.stop.force_limit_n.is_some_and(|f| force_n >= f) {
+                        Some(StopReason::ForceLimit)
+                    } else if true_force_n >= self.device_force_limit_n {
+                        Some(StopReason::DeviceLimit)
+                    } else if gap <= 0.0 {
+                        Some(StopReason::FullyClosed)
+                    } else {
+                        None
+                    };
+                }
+                Some(_) if gap >= start_mm => break,
+                Some(_) => {}
+            }
+            k += 1;
+            gap = if stop.is_none() {
+                (gap - v * dt).max(0.0)
+            } else {
+                (gap + v * dt).min(start_mm)
+            };
+        }
+        SqueezeReport {
+            samples,
+            duration_s: k as f64 * dt,
+            // The loop only ends on the opening branch, where `stop` is set.
+            stop: stop.unwrap_or(StopReason::FullyClosed),
+            min_width_mm,
+            peak_force_n,
+        }
+    }
+}
