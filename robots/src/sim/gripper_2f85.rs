@@ -14,7 +14,8 @@
 //! Sample period: the study got about 500 / 300 / 100 / 50 samples per compression at 1.6 / 30 /
 //! 80 / 131.33 mm/s. The period is chosen so that a typical compression of
 //! [`TYPICAL_COMPRESSION_MM`] gives those counts (interpolated linearly in speed between them):
-//! period = 35 mm / (speed * count), e.g. 43.75 ms at 1.6 mm/s, 6.1 ms at 131.33 mm/s.
+//! period = 35 mm / (speed * count): 43.75 ms at 1.6 mm/s, 3.9 ms at 30, 4.4 ms at 80, 5.3 ms at
+//! 131.33 mm/s.
 
 use crate::device::gripper::{Gripper, GripperError, SqueezeCommand, SqueezeReport};
 use crate::device::{robotiq_2f85, Device, RawSample};

@@ -360,7 +360,9 @@ impl TryFrom<MaterialSpec> for Material {
 /// A YAML document that failed to parse or validate, with where.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MaterialError {
-    #[error("materials YAML, line {line}, column {column}: {message}")]
+    /// Syntax, type, unknown-field or validation error; `message` is serde-saphyr's rendering
+    /// (it repeats the location and shows the offending snippet).
+    #[error("materials YAML: {message}")]
     Yaml {
         line: u64,
         column: u64,
