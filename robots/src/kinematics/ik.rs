@@ -12,7 +12,7 @@
 //! [`IK_TOLERANCE_RAD`] is [`KinematicsError::Unreachable`] with the best residual found.
 
 use nalgebra::{Isometry3, Matrix6, Vector3, Vector6};
-use rand::{Rng, SeedableRng};
+use rand::{Rng as _, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::arm::Arm;
@@ -156,6 +156,7 @@ struct Solver<'a> {
     axes: Vec<(usize, Vector3<f64>, Vector3<f64>)>,
     columns: Vec<Vector6<f64>>,
     trial: Vec<f64>,
+    frozen: Vec<bool>,
 }
 
 impl<'a> Solver<'a> {
@@ -167,6 +168,7 @@ impl<'a> Solver<'a> {
             axes: Vec::with_capacity(dof),
             columns: vec![Vector6::zeros(); dof],
             trial: vec![0.0; dof],
+            frozen: vec![false; dof],
         }
     }
 
@@ -195,27 +197,9 @@ impl<'a> Solver<'a> {
                 let v = axis.cross(&(p_tcp - origin));
                 self.columns[*joint_index] = Vector6::new(v.x, v.y, v.z, axis.x, axis.y, axis.z);
             }
-            let mut jjt = Matrix6::identity() * mu;
-            for column in &self.columns {
-                jjt += column * column.transpose();
-            }
-            let Some(cholesky) = jjt.cholesky() else {
+            if !self.damped_step(&q, &error, mu) {
                 mu *= 10.0;
                 continue;
-            };
-            let y = cholesky.solve(&error);
-            let mut largest = 0.0_f64;
-            for (i, column) in self.columns.iter().enumerate() {
-                self.trial[i] = column.dot(&y);
-                largest = largest.max(self.trial[i].abs());
-            }
-            let scale = if largest > MAX_STEP_RAD {
-                MAX_STEP_RAD / largest
-            } else {
-                1.0
-            };
-            for (i, joint) in self.arm.joints.iter().enumerate() {
-                self.trial[i] = joint.limits.clamp(q[i] + scale * self.trial[i]);
             }
             let trial_tcp = self.arm.tcp_with_axes(&self.trial, &mut self.axes);
             let trial_error = pose_error(self.target, &trial_tcp);
@@ -241,10 +225,257 @@ impl<'a> Solver<'a> {
     }
 }
 
+impl Solver<'_> {
+    /// Fills `trial` with `q` plus the damped minimum-norm step towards `error` (columns must be
+    /// at `q`). Joints sitting on a limit that the step pushes outwards are frozen and the step
+    /// recomputed without them (so the others still get a full Gauss-Newton step); joints that
+    /// would overshoot a limit stop on it. False if the damped system is not positive definite.
+    fn damped_step(&mut self, q: &[f64], error: &Vector6<f64>, mu: f64) -> bool {
+        self.frozen.fill(false);
+        let mut scale = 1.0;
+        for _ in 0..q.len() {
+            let mut jjt = Matrix6::identity() * mu;
+            for (column, &frozen) in self.columns.iter().zip(&self.frozen) {
+                if !frozen {
+                    jjt += column * column.transpose();
+                }
+            }
+            let Some(cholesky) = jjt.cholesky() else {
+                return false;
+            };
+            let y = cholesky.solve(error);
+            let mut largest = 0.0_f64;
+            for (i, column) in self.columns.iter().enumerate() {
+                self.trial[i] = if self.frozen[i] { 0.0 } else { column.dot(&y) };
+                largest = largest.max(self.trial[i].abs());
+            }
+            scale = if largest > MAX_STEP_RAD {
+                MAX_STEP_RAD / largest
+            } else {
+                1.0
+            };
+            let mut newly_frozen = false;
+            for (i, joint) in self.arm.joints.iter().enumerate() {
+                if let super::JointLimits::Bounded {
+                    lower_rad,
+                    upper_rad,
+                } = joint.limits
+                {
+                    let pushes_out = (q[i] <= lower_rad && self.trial[i] < 0.0)
+                        || (q[i] >= upper_rad && self.trial[i] > 0.0);
+                    if pushes_out && !self.frozen[i] {
+                        self.frozen[i] = true;
+                        newly_frozen = true;
+                    }
+                }
+            }
+            if !newly_frozen {
+                break;
+            }
+        }
+        for (i, joint) in self.arm.joints.iter().enumerate() {
+            self.trial[i] = joint.limits.clamp(q[i] + scale * self.trial[i]);
+        }
+        true
+    }
+}
+
 /// The 6-D error taking `tcp` to `target`: translation difference and the rotation vector of
 /// `target.rotation * tcp.rotation^-1`, both in the base frame.
 fn pose_error(target: &Isometry3<f64>, tcp: &Isometry3<f64>) -> Vector6<f64> {
     let dp = target.translation.vector - tcp.translation.vector;
     let dr = (target.rotation * tcp.rotation.inverse()).scaled_axis();
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{ArmModel, JointLimits};
+    use nalgebra::{Translation3, UnitQuaternion};
+    use proptest::prelude::*;
+    use rand::Rng;
+
+    fn random_joints(arm: &Arm, rng: &mut ChaCha8Rng) -> Vec<f64> {
+        arm.joints()
+            .iter()
+            .map(|j| match j.limits {
+                JointLimits::Continuous => {
+                    rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
+                }
+                JointLimits::Bounded {
+                    lower_rad,
+                    upper_rad,
+                } => rng.random_range(lower_rad..upper_rad),
+            })
+            .collect()
+    }
+
+    /// FK of the solution against the target, as (m, rad).
+    fn miss(arm: &Arm, joints_rad: &[f64], target: &Isometry3<f64>) -> (f64, f64) {
+        let reached = arm.fk_tcp(joints_rad).unwrap();
+        (
+            (reached.translation.vector - target.translation.vector).norm(),
+            reached.rotation.angle_to(&target.rotation),
+        )
+    }
+
+    fn assert_within_limits(arm: &Arm, joints_rad: &[f64]) {
+        arm.check_within_limits(joints_rad).unwrap();
+    }
+
+    #[test]
+    fn round_trips_1000_random_poses_per_arm() {
+        for model in ArmModel::ALL {
+            let arm = model.load().unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(2024);
+            let mut worst = (0.0_f64, 0.0_f64);
+            let mut from_given_seed = 0;
+            for i in 0..1000 {
+                let truth = random_joints(&arm, &mut rng);
+                let target = arm.fk_tcp(&truth).unwrap();
+                // A different seed: home for some, another random configuration for the rest.
+                let seed = if i % 4 == 0 {
+                    arm.home_rad().to_vec()
+                } else {
+                    random_joints(&arm, &mut rng)
+                };
+                let solution = arm
+                    .ik(&target, &seed)
+                    .unwrap_or_else(|e| panic!("{model:?} pose {i} ({truth:?}): {e}"));
+                assert_within_limits(&arm, &solution.joints_rad);
+                let (dp, dr) = miss(&arm, &solution.joints_rad, &target);
+                assert!(
+                    dp <= 1e-6 && dr <= 1e-5,
+                    "{model:?} pose {i}: {dp:e} m {dr:e} rad"
+                );
+                assert!((dp - solution.residual_m).abs() < 1e-9);
+                worst = (worst.0.max(dp), worst.1.max(dr));
+                let near_seed = solution
+                    .joints_rad
+                    .iter()
+                    .zip(&seed)
+                    .all(|(q, s)| (q - s).abs() <= std::f64::consts::PI);
+                from_given_seed += usize::from(near_seed);
+            }
+            eprintln!(
+                "{model:?}: 1000/1000 solved, worst FK miss {:e} m {:e} rad, {from_given_seed} within pi of the seed",
+                worst.0, worst.1
+            );
+        }
+    }
+
+    #[test]
+    fn refuses_poses_outside_the_workspace() {
+        for model in ArmModel::ALL {
+            let arm = model.load().unwrap();
+            let home_tcp = arm.fk_tcp(arm.home_rad()).unwrap();
+            for far in [
+                Isometry3::from_parts(Translation3::new(3.0, 0.0, 0.5), home_tcp.rotation),
+                Isometry3::from_parts(
+                    Translation3::new(0.0, -2.0, 2.5),
+                    UnitQuaternion::identity(),
+                ),
+            ] {
+                match arm.ik(&far, arm.home_rad()) {
+                    Err(KinematicsError::Unreachable {
+                        residual_m,
+                        residual_rad,
+                    }) => {
+                        assert!(residual_m > 0.5, "{model:?}: {residual_m}");
+                        assert!(residual_rad.is_finite());
+                    }
+                    other => panic!("{model:?}: expected Unreachable, got {other:?}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn solution_from_the_answer_is_the_answer() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for model in ArmModel::ALL {
+            let arm = model.load().unwrap();
+            for _ in 0..20 {
+                let truth = random_joints(&arm, &mut rng);
+                let target = arm.fk_tcp(&truth).unwrap();
+                let solution = arm.ik(&target, &truth).unwrap();
+                for (q, t) in solution.joints_rad.iter().zip(&truth) {
+                    assert!((q - t).abs() < 1e-6, "{model:?}: {q} vs {t}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn continuous_joints_land_on_the_equivalent_nearest_the_seed() {
+        let arm = ArmModel::KinovaGen3.load().unwrap();
+        let truth = [0.3, 0.5, -1.0, 1.2, 0.4, -0.8, 2.0];
+        let target = arm.fk_tcp(&truth).unwrap();
+        // Seed near the truth but with the continuous joints (1, 3, 5, 7) two turns further.
+        let turns = 4.0 * std::f64::consts::PI;
+        let seed = [
+            0.3 + turns,
+            0.5,
+            -1.0 - turns,
+            1.2,
+            0.4 + turns,
+            -0.8,
+            2.0 - turns,
+        ];
+        let solution = arm.ik(&target, &seed).unwrap();
+        for (q, s) in solution.joints_rad.iter().zip(&seed) {
+            assert!((q - s).abs() < 1e-6, "{q} vs seed {s}");
+        }
+    }
+
+    #[test]
+    fn joint_count_and_non_finite_inputs_are_errors() {
+        let arm = ArmModel::Ur10.load().unwrap();
+        let target = arm.fk_tcp(arm.home_rad()).unwrap();
+        assert!(matches!(
+            arm.ik(&target, &[0.0; 5]),
+            Err(KinematicsError::JointCount {
+                expected: 6,
+                got: 5,
+                ..
+            })
+        ));
+        let mut bad = arm.home_rad().to_vec();
+        bad[2] = f64::NAN;
+        assert!(matches!(
+            arm.ik(&target, &bad),
+            Err(KinematicsError::NotFinite { .. })
+        ));
+        let nan_target = Isometry3::translation(f64::NAN, 0.0, 0.0);
+        assert!(matches!(
+            arm.ik(&nan_target, arm.home_rad()),
+            Err(KinematicsError::InvalidParameter { .. })
+        ));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+        #[test]
+        fn ik_recovers_a_pose_from_any_seed(
+            fractions in proptest::collection::vec(0.0..1.0_f64, 14),
+            ur10 in any::<bool>(),
+        ) {
+            let model = if ur10 { ArmModel::Ur10 } else { ArmModel::KinovaGen3 };
+            let arm = model.load().unwrap();
+            let at = |f: f64, limits: JointLimits| match limits {
+                JointLimits::Continuous => (2.0 * f - 1.0) * std::f64::consts::PI,
+                JointLimits::Bounded { lower_rad, upper_rad } => lower_rad + f * (upper_rad - lower_rad),
+            };
+            let dof = arm.dof();
+            let truth: Vec<f64> = arm.joints().iter().zip(&fractions).map(|(j, &f)| at(f, j.limits)).collect();
+            let seed: Vec<f64> = arm.joints().iter().zip(&fractions[dof..]).map(|(j, &f)| at(f, j.limits)).collect();
+            let target = arm.fk_tcp(&truth).unwrap();
+            let solution = arm.ik(&target, &seed).unwrap();
+            let (dp, dr) = miss(&arm, &solution.joints_rad, &target);
+            prop_assert!(dp <= IK_TOLERANCE_M && dr <= IK_TOLERANCE_RAD);
+            prop_assert!(arm.check_within_limits(&solution.joints_rad).is_ok());
+        }
+    }
 }

@@ -20,9 +20,19 @@ use super::KinematicsError;
 /// refused. The home configuration is 0 rad (clamped into the limits); see
 /// [`Arm::set_home_rad`].
 pub fn load_arm(urdf: &str, source_name: &str, tcp_frame: &str) -> Result<Arm, KinematicsError> {
-    let robot = urdf_rs::read_from_string(urdf).map_err(|e| KinematicsError::Parse {
-        source_name: source_name.to_string(),
-        message: e.to_string(),
+    let robot = urdf_rs::read_from_string(urdf).map_err(|e| {
+        let message = e.to_string();
+        match locate_missing_field(urdf, &message) {
+            Some((joint, line)) => KinematicsError::Joint {
+                source_name: source_name.to_string(),
+                joint,
+                message: format!("line {line}: {}", message.trim_start_matches("custom: ")),
+            },
+            None => KinematicsError::Parse {
+                source_name: source_name.to_string(),
+                message,
+            },
+        }
     })?;
     let root_frame = validate(&robot, source_name)?;
     let tcp_index = robot
@@ -146,6 +156,24 @@ fn joint_spec(joint: &urdf_rs::Joint) -> JointSpec {
         velocity_limit_rad_s: joint.limit.velocity,
         effort_limit_n_m: joint.limit.effort,
     }
+}
+
+/// For a urdf-rs "missing field `x`" error: the first `<joint>` element (name, line) whose text
+/// has neither an `<x` element nor an `x=` attribute. A diagnostic aid only (a plain text scan).
+fn locate_missing_field(urdf: &str, message: &str) -> Option<(String, usize)> {
+    let field = message.split("missing field `").nth(1)?.split('`').next()?;
+    urdf.match_indices("<joint").find_map(|(offset, _)| {
+        let rest = &urdf[offset..];
+        let element = &rest[..rest.find("</joint>").unwrap_or(rest.len())];
+        let has_field =
+            element.contains(&format!("<{field}")) || element.contains(&format!(" {field}="));
+        if has_field {
+            return None;
+        }
+        let name = element.split("name=\"").nth(1)?.split('"').next()?;
+        let line = urdf[..offset].matches('\n').count() + 1;
+        Some((name.to_string(), line))
+    })
 }
 
 /// Checks the joints and the tree; returns the root link's name.
@@ -275,4 +303,174 @@ fn validate_joint(joint: &urdf_rs::Joint) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{ArmModel, KINOVA_GEN3_2F85_URDF, UR10_FT300_RG6_URDF};
+
+    const GEN3: &str = "kinova_gen3_2f85.urdf";
+
+    fn gen3_with(from: &str, to: &str) -> Result<Arm, KinematicsError> {
+        assert!(KINOVA_GEN3_2F85_URDF.contains(from), "{from}");
+        load_arm(
+            &KINOVA_GEN3_2F85_URDF.replacen(from, to, 1),
+            GEN3,
+            "tool_frame",
+        )
+    }
+
+    fn message(result: Result<Arm, KinematicsError>) -> String {
+        result.unwrap_err().to_string()
+    }
+
+    #[test]
+    fn shipped_urdfs_load_with_their_joints_and_frames() {
+        let gen3 = load_arm(KINOVA_GEN3_2F85_URDF, GEN3, "tool_frame").unwrap();
+        assert_eq!(gen3.dof(), 7);
+        assert_eq!(gen3.base_frame(), "base_link");
+        assert_eq!(gen3.tcp_frame(), "tool_frame");
+        let continuous: Vec<bool> = gen3
+            .joints()
+            .iter()
+            .map(|j| j.limits == JointLimits::Continuous)
+            .collect();
+        assert_eq!(continuous, [true, false, true, false, true, false, true]);
+        assert_eq!(
+            gen3.joints()[3].limits,
+            JointLimits::Bounded {
+                lower_rad: -2.57,
+                upper_rad: 2.57
+            }
+        );
+        assert_eq!(
+            gen3.velocity_limits_rad_s(),
+            [1.3963, 1.3963, 1.3963, 1.3963, 1.2218, 1.2218, 1.2218]
+        );
+        assert_eq!(gen3.joints()[6].effort_limit_n_m, 9.0);
+
+        let ur10 = load_arm(UR10_FT300_RG6_URDF, "ur10_ft300_rg6.urdf", "rg6_tcp").unwrap();
+        let names: Vec<&str> = ur10.joints().iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "shoulder_pan_joint",
+                "shoulder_lift_joint",
+                "elbow_joint",
+                "wrist_1_joint",
+                "wrist_2_joint",
+                "wrist_3_joint"
+            ]
+        );
+        assert_eq!(
+            ur10.joints()[2].limits,
+            JointLimits::Bounded {
+                lower_rad: -std::f64::consts::PI,
+                upper_rad: std::f64::consts::PI
+            }
+        );
+        for frame in [
+            "base_link",
+            "base",
+            "tool0",
+            "ft300_sensor",
+            "robotiq_ft_frame_id",
+            "ft300_tool_side",
+            "rg6_tcp",
+        ] {
+            assert!(ur10.frames().iter().any(|f| f == frame), "{frame}");
+        }
+    }
+
+    #[test]
+    fn fk_agrees_with_k_chain_fk() {
+        for model in ArmModel::ALL {
+            let arm = model.load().unwrap();
+            let robot = urdf_rs::read_from_string(model.urdf()).unwrap();
+            let chain = k::Chain::<f64>::from(&robot);
+            let q: Vec<f64> = (0..arm.dof()).map(|i| 0.3 * i as f64 - 0.7).collect();
+            // k orders movable joints depth-first from the root, which is our order here.
+            chain.set_joint_positions(&q).unwrap();
+            chain.update_transforms();
+            for frame in arm.frames() {
+                let by_k = chain.find_link(frame).unwrap().world_transform().unwrap();
+                let ours = arm.fk(&q, frame).unwrap();
+                let dp = (by_k.translation.vector - ours.translation.vector).norm();
+                assert!(
+                    dp < 1e-12 && by_k.rotation.angle_to(&ours.rotation) < 1e-12,
+                    "{frame}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn errors_name_the_file_and_the_element() {
+        assert_eq!(
+            message(load_arm(KINOVA_GEN3_2F85_URDF, GEN3, "gripper_tip")),
+            "kinova_gen3_2f85.urdf: frame 'gripper_tip' not found"
+        );
+        assert_eq!(
+            message(gen3_with(
+                r#"<limit lower="-2.57" upper="2.57" effort="39" velocity="1.3963"/>"#,
+                ""
+            )),
+            "kinova_gen3_2f85.urdf: joint 'joint_4': missing <limit> or velocity limit not positive (0)"
+        );
+        assert!(message(gen3_with(
+            r#"lower="-2.24" upper="2.24""#,
+            r#"lower="2.24" upper="-2.24""#
+        ))
+        .starts_with(
+            "kinova_gen3_2f85.urdf: joint 'joint_2': revolute joint needs <limit lower upper>"
+        ));
+        assert_eq!(
+            message(gen3_with(
+                r#"<parent link="half_arm_1_link"/>"#,
+                r#"<parent link="half_arm_9_link"/>"#
+            )),
+            "kinova_gen3_2f85.urdf: joint 'joint_3': parent link 'half_arm_9_link' not found"
+        );
+        assert!(message(gen3_with(
+            r#"name="joint_5" type="continuous""#,
+            r#"name="joint_5" type="prismatic""#
+        ))
+        .starts_with("kinova_gen3_2f85.urdf: joint 'joint_5': type Prismatic is not supported"));
+        assert!(message(gen3_with(
+            r#"<axis xyz="0 0 1"/>"#,
+            r#"<axis xyz="0 0 0"/>"#
+        ))
+        .starts_with("kinova_gen3_2f85.urdf: joint 'joint_1': axis"));
+        assert_eq!(
+            message(gen3_with(
+                r#"<link name="tool_frame"/>"#,
+                r#"<link name="tool_frame"/><link name="tool_frame"/>"#
+            )),
+            "kinova_gen3_2f85.urdf: link 'tool_frame': defined twice"
+        );
+        assert_eq!(
+            message(gen3_with(
+                r#"<link name="tool_frame"/>"#,
+                r#"<link name="tool_frame"/><link name="stray"/>"#
+            )),
+            "kinova_gen3_2f85.urdf: more than one root link: base_link, stray"
+        );
+        // A movable joint on a branch the TCP does not depend on.
+        assert!(message(gen3_with(
+            r#"name="camera_module" type="fixed""#,
+            r#"name="camera_module" type="continuous""#
+        ))
+        .starts_with("kinova_gen3_2f85.urdf: joint 'camera_module': "));
+        let parse = message(gen3_with("</robot>", ""));
+        assert!(
+            parse.starts_with("kinova_gen3_2f85.urdf: not a valid URDF: "),
+            "{parse}"
+        );
+        assert_eq!(
+            message(gen3_with(r#"<child link="forearm_link"/>"#, "")),
+            "kinova_gen3_2f85.urdf: joint 'joint_4': line 56: missing field `child`"
+        );
+    }
 }
