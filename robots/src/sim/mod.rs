@@ -4,7 +4,7 @@
 //! - [`material`]: constitutive laws and the YAML material library (`config/materials.yaml`).
 //! - [`object`]: one grasped object instance (its drawn parameters, crush and recovery state).
 //! - [`gripper_2f85`], [`gripper_rg6`], [`press_ft300`]: the simulated devices, each a
-//!   [`Gripper`](crate::device::gripper::Gripper); [`gripper::SimGripper`] picks one by `Device`.
+//!   [`Gripper`]; [`gripper::SimGripper`] picks one by `Device`.
 //! - [`conveyor`]: delivers objects with their grasp offset and thickness; [`clock`]: sim time.
 //! - [`simulate_squeeze`] / [`simulate_object_squeeze`]: one whole squeeze as a sample list.
 //!
