@@ -1,1 +1,54 @@
-//! (in progress)
+//! Classification policy: YAML class ranges over estimate features, validation, decision.
+//!
+//! A policy file names classes; each class has a bin, a priority and one or more boxes (a
+//! range per named feature). [`Policy::classify`] returns the first class (ascending
+//! priority) with a box the estimate matches, else `unknown` and the reject bin. The schema,
+//! with every rule [`Policy::from_yaml_str`] checks:
+//!
+//! ```yaml
+//! version: 1                 # required; only 1 exists
+//! reject_bin: reject         # required; bin of `unknown`
+//! classes:                   # required, non-empty list
+//!   - id: too_stiff          # required, unique, [A-Za-z0-9_-]+, not `unknown`
+//!     bin: too_stiff         # required, [A-Za-z0-9_-]+
+//!     priority: 1            # required whole number; lower is checked first
+//!     description: barely deforms   # optional free text
+//!     match:                 # required, non-empty: the class matches if ANY box matches
+//!       - max_strain: {max: 0.05}               # a box: ALL its ranges must hold
+//!       - linear_modulus_pa: {min: 5.0e5}
+//! ```
+//!
+//! A range is `{min: X, max: Y}`, both inclusive, either optional but not both; `min == max`
+//! is allowed (a single value), `min > max` is an error. Features are [`Feature`] names. An
+//! estimate that lacks a feature a box names (or reports it as NaN/inf) does not match that
+//! box. Classes of equal priority must not overlap: see [`overlap`] for the exact rule.
+//!
+//! - [`feature`]: [`Feature`], [`FeatureSource`].
+//! - [`range`]: [`Range`], [`FeatureBox`].
+//! - [`schema`]: the validated [`Policy`] and [`Class`].
+//! - [`error`]: [`PolicyErrors`] (all problems of a file, each with line and column).
+//! - `yaml`, `validate`, [`overlap`]: text to positioned tree to policy.
+//! - [`classify`]: [`Classification`].
+
+pub mod classify;
+pub mod error;
+pub mod feature;
+pub mod overlap;
+pub mod range;
+pub mod schema;
+mod validate;
+mod yaml;
+
+pub use classify::Classification;
+pub use error::{PolicyError, PolicyErrorKind, PolicyErrors, Position};
+pub use feature::{Feature, FeatureSource};
+pub use range::{FeatureBox, Range};
+pub use schema::{Class, Policy, SUPPORTED_VERSION, UNKNOWN_CLASS};
+
+impl Policy {
+    /// Parses and validates a policy file's text. On failure, returns every problem found
+    /// (YAML syntax errors and an unsupported `version` stop the search early).
+    pub fn from_yaml_str(text: &str) -> Result<Policy, PolicyErrors> {
+        validate::policy_from_yaml_str(text)
+    }
+}
