@@ -31,6 +31,7 @@ pub struct JointState {
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointMove {
     from_rad: Vec<f64>,
+    to_rad: Vec<f64>,
     delta_rad: Vec<f64>,
     /// Peak of ds/dt (1/s) and |d2s/dt2| (1/s^2) of the path parameter.
     peak_rate_per_s: f64,
@@ -79,6 +80,7 @@ impl JointMove {
         };
         Ok(JointMove {
             from_rad: from_rad.to_vec(),
+            to_rad: to_rad.to_vec(),
             delta_rad,
             peak_rate_per_s,
             accel_per_s2,
@@ -98,24 +100,23 @@ impl JointMove {
     }
 
     /// The target joints.
-    pub fn to_rad(&self) -> Vec<f64> {
-        self.from_rad
-            .iter()
-            .zip(&self.delta_rad)
-            .map(|(f, d)| f + d)
-            .collect()
+    pub fn to_rad(&self) -> &[f64] {
+        &self.to_rad
     }
 
     /// The joint state `t_s` after the start (clamped to [0, duration]).
     pub fn sample(&self, t_s: f64) -> JointState {
         let (s, rate) = self.path_at(t_s);
         JointState {
-            positions_rad: self
-                .from_rad
-                .iter()
-                .zip(&self.delta_rad)
-                .map(|(f, d)| if s >= 1.0 { f + d } else { f + s * d })
-                .collect(),
+            positions_rad: if s >= 1.0 {
+                self.to_rad.clone()
+            } else {
+                self.from_rad
+                    .iter()
+                    .zip(&self.delta_rad)
+                    .map(|(f, d)| f + s * d)
+                    .collect()
+            },
             velocities_rad_s: self.delta_rad.iter().map(|d| rate * d).collect(),
         }
     }
@@ -261,5 +262,167 @@ impl SimArm {
     ) -> Result<MoveReport, KinematicsError> {
         let solution = self.arm.ik(base_from_tcp, &self.joints_rad)?;
         self.move_joints(&solution.joints_rad)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{ArmModel, JointLimits};
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    const A: f64 = DEFAULT_JOINT_ACCEL_RAD_S2;
+
+    fn ur10() -> Arm {
+        ArmModel::Ur10.load().unwrap()
+    }
+
+    #[test]
+    fn single_joint_trapezoid_has_the_analytic_duration() {
+        let arm = ur10();
+        let from = arm.home_rad().to_vec();
+        // shoulder_pan 3 rad at v = 2 pi / 3 rad/s reaches its speed limit: T = d / v + v / a.
+        let mut to = from.clone();
+        to[0] += 3.0;
+        let v = 2.0943951023931953;
+        let m = JointMove::plan(&arm, &from, &to, A).unwrap();
+        assert!(
+            (m.duration_s() - (3.0 / v + v / A)).abs() < 1e-12,
+            "{}",
+            m.duration_s()
+        );
+        let cruise = m.sample(m.duration_s() / 2.0);
+        assert!((cruise.velocities_rad_s[0] - v).abs() < 1e-12);
+        // wrist_3 3 rad at v = pi rad/s never reaches it (v^2 / a > d): T = 2 sqrt(d / a).
+        let mut to = from.clone();
+        to[5] = 3.0;
+        let m = JointMove::plan(&arm, &from, &to, A).unwrap();
+        assert!((m.duration_s() - 2.0 * (3.0 / A).sqrt()).abs() < 1e-12);
+        let peak = m.sample(m.duration_s() / 2.0).velocities_rad_s[5];
+        assert!((peak - (3.0 * A).sqrt()).abs() < 1e-12 && peak < PI);
+        assert!((move_duration_s(&arm, &from, &to, A).unwrap() - m.duration_s()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn no_motion_takes_no_time() {
+        let arm = ur10();
+        let m = JointMove::plan(&arm, arm.home_rad(), arm.home_rad(), A).unwrap();
+        assert_eq!(m.duration_s(), 0.0);
+        assert_eq!(m.sample(0.0).positions_rad, arm.home_rad());
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let arm = ur10();
+        let home = arm.home_rad().to_vec();
+        let mut beyond = home.clone();
+        beyond[2] = 3.5; // elbow is limited to +-pi
+        assert!(matches!(
+            JointMove::plan(&arm, &home, &beyond, A),
+            Err(KinematicsError::OutOfLimits { ref joint, .. }) if joint == "elbow_joint"
+        ));
+        assert!(matches!(
+            JointMove::plan(&arm, &home, &home, 0.0),
+            Err(KinematicsError::InvalidParameter { .. })
+        ));
+        assert!(matches!(
+            JointMove::plan(&arm, &home, &home[..5], A),
+            Err(KinematicsError::JointCount { .. })
+        ));
+        assert!(SimArm::new(arm, &beyond, A).is_err());
+    }
+
+    #[test]
+    fn sim_arm_moves_advance_time_and_reach_poses() {
+        let arm = ArmModel::KinovaGen3.load().unwrap();
+        let mut sim = SimArm::at_home(arm.clone());
+        assert_eq!(sim.time_s(), 0.0);
+        let home_tcp = sim.base_from_tcp().unwrap();
+        let target = nalgebra::Translation3::new(0.0, 0.1, -0.15) * home_tcp;
+        let first = sim.move_to_pose(&target).unwrap();
+        assert!(first.duration_s() > 0.0);
+        assert_eq!(first.start_time_s, 0.0);
+        assert!((sim.time_s() - first.duration_s()).abs() < 1e-15);
+        let reached = sim.base_from_tcp().unwrap();
+        assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
+        assert_eq!(
+            first.joint_move.sample(first.duration_s()).positions_rad,
+            sim.joints_rad()
+        );
+        let back = sim.move_joints(arm.home_rad()).unwrap();
+        assert!((back.start_time_s - first.duration_s()).abs() < 1e-15);
+        assert!((sim.time_s() - first.duration_s() - back.duration_s()).abs() < 1e-12);
+        assert_eq!(sim.state().positions_rad, arm.home_rad());
+        assert!(sim.state().velocities_rad_s.iter().all(|v| *v == 0.0));
+    }
+
+    fn joints_from(arm: &Arm, fractions: &[f64]) -> Vec<f64> {
+        arm.joints()
+            .iter()
+            .zip(fractions)
+            .map(|(j, f)| match j.limits {
+                JointLimits::Continuous => (2.0 * f - 1.0) * 2.0 * PI,
+                JointLimits::Bounded {
+                    lower_rad,
+                    upper_rad,
+                } => lower_rad + f * (upper_rad - lower_rad),
+            })
+            .collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn moves_are_synchronised_and_within_limits(
+            fractions in proptest::collection::vec(0.0..1.0_f64, 14),
+            accel in 1.0..6.0_f64,
+            ur in any::<bool>(),
+        ) {
+            let arm = if ur { ur10() } else { ArmModel::KinovaGen3.load().unwrap() };
+            let dof = arm.dof();
+            let from = joints_from(&arm, &fractions[..dof]);
+            let to = joints_from(&arm, &fractions[dof..]);
+            let m = JointMove::plan(&arm, &from, &to, accel).unwrap();
+            let total = m.duration_s();
+            prop_assert_eq!(m.sample(0.0).positions_rad, from.clone());
+            prop_assert_eq!(m.sample(total).positions_rad, to.clone());
+            // No joint could do its own move faster than the synchronised one.
+            for (j, joint) in arm.joints().iter().enumerate() {
+                let d = (to[j] - from[j]).abs();
+                let v = joint.velocity_limit_rad_s;
+                let alone = if v * v / accel >= d { 2.0 * (d / accel).sqrt() } else { d / v + v / accel };
+                prop_assert!(alone <= total + 1e-9);
+            }
+            let n = 400;
+            let dt = total / n as f64;
+            let mut previous = m.sample(0.0);
+            let mut slowest_at_limit = false;
+            for k in 1..=n {
+                let state = m.sample(k as f64 * dt);
+                for (j, joint) in arm.joints().iter().enumerate() {
+                    let v = state.velocities_rad_s[j];
+                    prop_assert!(v.abs() <= joint.velocity_limit_rad_s * (1.0 + 1e-9));
+                    prop_assert!((v - previous.velocities_rad_s[j]).abs() <= accel * dt * (1.0 + 1e-9) + 1e-12);
+                    // Straight line in joint space: every joint is the same fraction of the way.
+                    let d = to[j] - from[j];
+                    if d.abs() > 1e-9 {
+                        let s = (state.positions_rad[j] - from[j]) / d;
+                        let s0 = (state.positions_rad[0] - from[0]) / (to[0] - from[0]);
+                        if (to[0] - from[0]).abs() > 1e-9 {
+                            prop_assert!((s - s0).abs() < 1e-9);
+                        }
+                        prop_assert!((-1e-12..=1.0 + 1e-12).contains(&s));
+                        let at_speed = (v.abs() - joint.velocity_limit_rad_s).abs() < 1e-9;
+                        let at_accel = ((v - previous.velocities_rad_s[j]).abs() / dt - accel).abs() < 1e-6 * accel;
+                        slowest_at_limit |= at_speed || at_accel;
+                    }
+                }
+                previous = state;
+            }
+            // Some joint runs at its speed or acceleration limit (the move is not needlessly slow).
+            prop_assert!(total == 0.0 || slowest_at_limit);
+        }
     }
 }

@@ -70,3 +70,57 @@ pub fn check_reachable<N: AsRef<str>>(
     }
     Ok(solutions)
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::kinematics::ArmModel;
+    use nalgebra::Translation3;
+
+    #[test]
+    fn reachable_poses_return_joints_for_each() {
+        let arm = ArmModel::Ur10.load().unwrap();
+        let home_tcp = arm.fk_tcp(arm.home_rad()).unwrap();
+        let pick = Translation3::new(0.6, 0.3, -0.9) * home_tcp;
+        let drop = Translation3::new(-0.2, 0.5, -0.7) * home_tcp;
+        let poses = [("pick", pick), ("drop", drop)];
+        let joints = check_reachable(&arm, &poses, arm.home_rad()).unwrap();
+        assert_eq!(joints.len(), 2);
+        for ((_, pose), q) in poses.iter().zip(&joints) {
+            let reached = arm.fk_tcp(q).unwrap();
+            assert!((reached.translation.vector - pose.translation.vector).norm() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn the_first_unreachable_pose_is_named() {
+        let arm = ArmModel::KinovaGen3.load().unwrap();
+        let home_tcp = arm.fk_tcp(arm.home_rad()).unwrap();
+        let near = Translation3::new(0.0, 0.1, 0.0) * home_tcp;
+        let far = Translation3::new(3.0, 0.0, 0.0) * home_tcp;
+        let poses = vec![
+            ("bin_a".to_string(), near),
+            ("bin_far".to_string(), far),
+            ("bin_also_far".to_string(), far),
+        ];
+        let error = check_reachable(&arm, &poses, arm.home_rad()).unwrap_err();
+        match &error {
+            ReachError::Unreachable {
+                pose,
+                index,
+                residual_m,
+                ..
+            } => {
+                assert_eq!((pose.as_str(), *index), ("bin_far", 1));
+                assert!(*residual_m > 1.0);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(error.to_string().starts_with(
+            "kinova_gen3_2f85: pose 'bin_far' (#1) is unreachable by tool_frame: best residual"
+        ));
+        let bad_seed = check_reachable(&arm, &poses, &[0.0; 3]).unwrap_err();
+        assert!(matches!(bad_seed, ReachError::Kinematics { index: 0, .. }));
+    }
+}

@@ -6,6 +6,8 @@
 //! [`Arm::fk`].
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+// The published origins use rounded angles (3.1416, 1.5708); they are data, not pi.
+#![allow(clippy::approx_constant)]
 
 use nalgebra::{Matrix3, Matrix4, Vector3};
 use rand::{Rng, SeedableRng};

@@ -7,11 +7,14 @@
 
 use std::collections::{HashMap, HashSet};
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Unit, Vector3};
 use urdf_rs::JointType;
 
 use super::arm::{Arm, FramePath, JointLimits, JointSpec, Step};
 use super::KinematicsError;
+
+/// One k node on a link's path: joint name, origin, axis if revolute.
+type NodeStep = (String, Isometry3<f64>, Option<Unit<Vector3<f64>>>);
 
 /// Loads a serial arm whose actuated joints all lie on the path from the root to `tcp_frame`.
 ///
@@ -57,7 +60,7 @@ pub fn load_arm(urdf: &str, source_name: &str, tcp_frame: &str) -> Result<Arm, K
                 link: link.name.clone(),
                 message: "not attached to the kinematic tree".to_string(),
             })?;
-        let mut path: Vec<(String, Isometry3<f64>, Option<nalgebra::Unit<Vector3<f64>>>)> = node
+        let mut path: Vec<NodeStep> = node
             .iter_ancestors()
             .map(|n| {
                 let joint = n.joint();
