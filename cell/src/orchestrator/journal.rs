@@ -576,7 +576,8 @@ mod tests {
             drop(j);
             let all = read_outcomes(&path).unwrap();
             prop_assert_eq!(all.iter().map(|o| o.object_id).collect::<Vec<_>>(), ids);
-            prop_assert_eq!(Journal::open(&path).unwrap().repair(), None);
+            let reopened = Journal::open(&path).unwrap();
+            prop_assert_eq!(reopened.repair(), None);
         }
     }
 }

@@ -422,8 +422,7 @@ impl<C: CellContext> Machine<C> {
 
     /// Recovery: the re-squeeze and the reject placement. Entering logs the faults so far.
     #[superstate(superstate = "in_cell", entry_action = "enter_fault")]
-    fn fault(event: &Event) -> Next {
-        let _ = event;
+    fn fault() -> Next {
         Super
     }
 
@@ -776,3 +775,7 @@ impl<C> fmt::Debug for Machine<C> {
             .finish_non_exhaustive()
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests;
