@@ -3,6 +3,8 @@
 //! - [`config`]: the cell configuration YAML, validated (line/column errors, IK reachability).
 //! - [`ipc`]: iceoryx2 services, `#[repr(C)]` payload types shared by every process, node set-up
 //!   with per-cell isolation and stale-resource cleanup.
+//! - [`line`]: the processes of a running line: driver, estimator, supervisor, the
+//!   orchestrator's IPC context and loop, summary.
 //! - [`orchestrator`]: the statig state machine that sequences pick, squeeze, classify, place;
 //!   the journal of outcomes; policy hot reload.
 //! - [`plot`]: SVG figures of a run (stress/strain by class, the K-eta plane with class boxes).
@@ -11,5 +13,6 @@
 
 pub mod config;
 pub mod ipc;
+pub mod line;
 pub mod orchestrator;
 pub mod plot;

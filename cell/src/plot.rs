@@ -42,6 +42,27 @@ const PALETTE: [&str; 8] = [
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
 ];
 
+/// The policy's boxes projected on the K-eta plane: one box per match box that names
+/// `hc_k_pa` or `hc_eta_pa_s` (a feature it does not name spans the whole axis).
+pub fn class_boxes(policy: &skills::policy::Policy) -> Vec<ClassBox> {
+    use skills::policy::Feature;
+    let mut boxes = Vec::new();
+    for class in policy.classes() {
+        for b in class.boxes() {
+            let (k, eta) = (b.range(Feature::HcKPa), b.range(Feature::HcEtaPaS));
+            if k.is_none() && eta.is_none() {
+                continue;
+            }
+            boxes.push(ClassBox {
+                class: class.id().to_string(),
+                k_pa: k.map_or((None, None), |r| (r.min(), r.max())),
+                eta_pa_s: eta.map_or((None, None), |r| (r.min(), r.max())),
+            });
+        }
+    }
+    boxes
+}
+
 /// A stable colour per class name: classes are sorted, and each gets a palette entry.
 fn colour_of(classes: &[String], class: &str) -> &'static str {
     let index = classes.iter().position(|c| c == class).unwrap_or(0);

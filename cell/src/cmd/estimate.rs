@@ -1,0 +1,141 @@
+//! `sortcell estimate FILE...`: one JSON line per squeeze recording.
+//!
+//! Files are read one at a time into one reused buffer and each result is written as soon as
+//! it is known, so thousands of files stream in constant memory in one process. A bad file
+//! prints `{"file", "error"}` (naming the line where there is one) and the rest go on; the exit
+//! code is then 1.
+
+use std::io::{BufWriter, Read, Write};
+use std::process::ExitCode;
+
+use anyhow::{anyhow, bail, Context};
+use clap::Args as ClapArgs;
+use robots::device::Device;
+use serde_json::{json, Map, Value};
+use skills::estimate::{estimate, EstimateError, EstimateOptions};
+use skills::policy::Policy;
+use skills::recording::parse_csv;
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// force | 2f85 | rg6 | ft300 (default: from the header: current_a → 2f85, force_n → force).
+    #[arg(long)]
+    device: Option<String>,
+    /// The object's initial thickness (L0); default: the jaw gap at contact.
+    #[arg(long)]
+    thickness_mm: Option<f64>,
+    /// Contact area, overriding the pad and face.
+    #[arg(long)]
+    contact_area_mm2: Option<f64>,
+    /// The object's face towards the pad, WxH in mm (area = min(pad, face)).
+    #[arg(long)]
+    object_face_mm: Option<String>,
+    /// Half-window of the local moduli, in strain.
+    #[arg(long, default_value_t = 0.10)]
+    window: f64,
+    /// Pick each local modulus's window by the study's sweep (best R²).
+    #[arg(long)]
+    window_sweep: bool,
+    /// Classify each estimate with this policy (adds "class" and "bin").
+    #[arg(long)]
+    policy: Option<String>,
+    /// Recordings (CSV); `-` reads one from stdin.
+    #[arg(required = true)]
+    files: Vec<String>,
+}
+
+fn parse_face(text: &str) -> anyhow::Result<(f64, f64)> {
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(|| anyhow!("--object-face-mm: expected WxH, got '{text}'"))?;
+    let w: f64 = w.trim().parse().with_context(|| format!("--object-face-mm: '{w}' is not a number"))?;
+    let h: f64 = h.trim().parse().with_context(|| format!("--object-face-mm: '{h}' is not a number"))?;
+    Ok((w, h))
+}
+
+/// The error text of an estimate failure, with the CSV line of the offending sample.
+fn estimate_error_text(error: &EstimateError) -> String {
+    match error.sample_index() {
+        Some(index) => format!("{error}, line {}", index + 2),
+        None => error.to_string(),
+    }
+}
+
+fn estimate_file(text: &str, args: &Args, base: &EstimateOptions, forced: Option<Device>, policy: Option<&Policy>) -> Result<Value, String> {
+    let recording = parse_csv(text).map_err(|e| e.to_string())?;
+    let from_header = if recording.column.name() == "current_a" { Device::Robotiq2F85 } else { Device::Force };
+    let device = match forced {
+        Some(d) if d.effort_column() != recording.column.name() => {
+            return Err(format!(
+                "header has {} but device {} records {} (line 1)",
+                recording.column.name(),
+                d.name(),
+                d.effort_column()
+            ))
+        }
+        Some(d) => d,
+        None => from_header,
+    };
+    let opts = EstimateOptions { device, ..base.clone() };
+    let e = estimate(&recording.samples, &opts).map_err(|e| estimate_error_text(&e))?;
+    let mut out = Map::new();
+    out.insert("device".into(), json!(device.name()));
+    if let Value::Object(fields) = serde_json::to_value(e.summary()).map_err(|e| e.to_string())? {
+        out.extend(fields);
+    }
+    if let Some(policy) = policy {
+        let c = policy.classify(&e);
+        out.insert("class".into(), json!(c.class));
+        out.insert("bin".into(), json!(c.bin));
+    }
+    let _ = args;
+    Ok(Value::Object(out))
+}
+
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let forced = match &args.device {
+        Some(name) => Some(Device::from_name(name).ok_or_else(|| anyhow!("unknown device '{name}' (force, 2f85, rg6, ft300)"))?),
+        None => None,
+    };
+    let mut base = EstimateOptions::new(forced.unwrap_or(Device::Force));
+    base.thickness_mm = args.thickness_mm;
+    base.contact_area_mm2 = args.contact_area_mm2;
+    base.object_face_mm = args.object_face_mm.as_deref().map(parse_face).transpose()?;
+    base.window_strain = args.window;
+    base.window_sweep = args.window_sweep;
+    if let Err(e) = base.validate() {
+        bail!("{e}");
+    }
+    let policy = match &args.policy {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+            Some(Policy::from_yaml_str(&text).map_err(|e| anyhow!("{path}: {e}"))?)
+        }
+        None => None,
+    };
+    let mut stdout = BufWriter::new(std::io::stdout().lock());
+    let mut text = String::new();
+    let mut failed = false;
+    for file in &args.files {
+        text.clear();
+        let read = if file == "-" {
+            std::io::stdin().lock().read_to_string(&mut text).map(|_| ())
+        } else {
+            std::fs::File::open(file).and_then(|mut f| f.read_to_string(&mut text)).map(|_| ())
+        };
+        let line = match read.map_err(|e| format!("cannot read: {e}")).and_then(|()| estimate_file(&text, args, &base, forced, policy.as_ref())) {
+            Ok(Value::Object(fields)) => {
+                let mut out = Map::new();
+                out.insert("file".into(), json!(file));
+                out.extend(fields);
+                Value::Object(out)
+            }
+            Ok(other) => other,
+            Err(error) => {
+                failed = true;
+                json!({"file": file, "error": error})
+            }
+        };
+        writeln!(stdout, "{line}")?;
+    }
+    stdout.flush()?;
+    Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+}

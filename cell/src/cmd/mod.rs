@@ -1,0 +1,20 @@
+//! One module per subcommand; each exposes its clap arguments and `run`.
+
+pub mod estimate;
+pub mod node;
+pub mod policy;
+pub mod robot;
+pub mod run;
+pub mod sim;
+
+/// Parses a comma-separated list of numbers (`1,2.5,-3`).
+pub fn parse_list(text: &str) -> Result<Vec<f64>, String> {
+    text.split(',')
+        .map(|part| {
+            let part = part.trim();
+            part.parse::<f64>()
+                .map_err(|_| format!("'{part}' is not a number"))
+                .and_then(|v| if v.is_finite() { Ok(v) } else { Err(format!("'{part}' is not finite")) })
+        })
+        .collect()
+}

@@ -1,0 +1,75 @@
+//! `sortcell node driver|estimator`: the child processes the supervisor starts (hidden command).
+
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Args as ClapArgs, Subcommand};
+
+use sortcell::config::CellConfig;
+use sortcell::ipc::IpcConfig;
+use sortcell::line::{self, arm_service_name, driver, estimator};
+
+use super::run::load_objects;
+
+#[derive(Debug, ClapArgs)]
+pub struct Common {
+    /// Cell name (isolates the iceoryx2 services).
+    #[arg(long)]
+    cell: String,
+    /// The supervisor's pid: the node exits when it is gone.
+    #[arg(long)]
+    parent_pid: Option<u32>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The simulated arm, gripper and conveyor.
+    Driver {
+        #[command(flatten)]
+        common: Common,
+        #[arg(long)]
+        config: String,
+        #[arg(long)]
+        materials: String,
+        /// Object list (or scenario) file; without it, the waste-sorting set.
+        #[arg(long)]
+        objects: Option<String>,
+        #[arg(long, default_value_t = 100)]
+        count: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        real_time: bool,
+    },
+    /// The online estimator.
+    Estimator {
+        #[command(flatten)]
+        common: Common,
+        /// Arm service name (gen3, ur10).
+        #[arg(long)]
+        arm: String,
+    },
+}
+
+pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
+    match command {
+        Command::Driver { common, config, materials, objects, count, seed, real_time } => {
+            if let Some(pid) = common.parent_pid {
+                line::watch_parent(pid);
+            }
+            let text = std::fs::read_to_string(config).with_context(|| format!("reading {config}"))?;
+            let config = CellConfig::from_yaml_str(&text, config)?;
+            let ipc = IpcConfig::new(&common.cell, arm_service_name(config.arm))?;
+            let objects = load_objects(materials, objects.as_deref(), *count, *seed, None)?;
+            driver::run(driver::DriverSetup { ipc, config, objects, seed: *seed, real_time: *real_time })?;
+        }
+        Command::Estimator { common, arm } => {
+            if let Some(pid) = common.parent_pid {
+                line::watch_parent(pid);
+            }
+            let ipc = IpcConfig::new(&common.cell, arm)?;
+            estimator::run(&ipc)?;
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,321 @@
+//! `sortcell run`: the mock recycling line on the simulated world.
+//!
+//! Starts the driver and estimator nodes, runs the orchestrator here, and ends with the summary
+//! (table, or `--json`) and the plots in the output folder. A run continues the journal it is
+//! given: objects already recorded there are not sorted again (`--fresh` sets the old journal
+//! aside first, renamed with a timestamp, so nothing is lost).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Args as ClapArgs;
+use robots::sim::conveyor::Conveyor;
+use robots::sim::material::{Material, MaterialLibrary};
+use serde::Deserialize;
+use skills::policy::Policy;
+
+use sortcell::config::CellConfig;
+use sortcell::ipc::{cleanup_stale, open_node, IpcConfig, NodeKind, Receiver, Sender};
+use sortcell::ipc::{CommandKind, SkillCommand};
+use sortcell::line::cell::{run_loop, FaultPlan, Inputs, IpcCell, PolicyParser};
+use sortcell::line::objects::{resolve, ObjectEntry};
+use sortcell::line::summary::Summary;
+use sortcell::line::supervisor::Supervisor;
+use sortcell::line::arm_service_name;
+use sortcell::orchestrator::journal::read_outcomes;
+use sortcell::orchestrator::{Journal, MachineConfig, Orchestrator, PhaseTimeouts, PolicyWatcher};
+use sortcell::plot;
+
+#[derive(Debug, Clone, ClapArgs)]
+pub struct Args {
+    /// Cell config.
+    #[arg(long, default_value = "config/cell.yaml")]
+    pub config: String,
+    /// Policy (default: the config's).
+    #[arg(long)]
+    pub policy: Option<String>,
+    /// Object list YAML (default: the waste-sorting set in random order).
+    #[arg(long)]
+    pub objects: Option<String>,
+    /// Objects in the default stream.
+    #[arg(long, default_value_t = 100)]
+    pub count: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Cell name (default: the config's); runs with different names never share services.
+    #[arg(long)]
+    pub cell: Option<String>,
+    /// Journal file (default: the config's).
+    #[arg(long)]
+    pub journal: Option<String>,
+    /// Output folder for the summary and plots (default: the config's).
+    #[arg(long)]
+    pub out: Option<String>,
+    /// Set an existing journal aside (renamed) and start a new one.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Pace simulated time to the wall clock.
+    #[arg(long)]
+    pub real_time: bool,
+    /// Simulated material library.
+    #[arg(long, default_value = "config/materials.yaml")]
+    pub materials: String,
+}
+
+/// Only the `objects:` of a file (an object list, or a scenario already validated).
+#[derive(Deserialize)]
+struct ObjectsOnly {
+    objects: Vec<ObjectEntry>,
+}
+
+/// The objects the conveyor delivers: from `objects_file`, else `count` of the waste-sorting set
+/// in random order (deterministic for `seed`). `classes` checks the expected classes.
+pub fn load_objects(
+    materials: &str,
+    objects_file: Option<&str>,
+    count: usize,
+    seed: u64,
+    classes: Option<&[String]>,
+) -> anyhow::Result<Vec<Material>> {
+    let text = std::fs::read_to_string(materials).with_context(|| format!("reading {materials}"))?;
+    let library = MaterialLibrary::from_yaml_str(&text).map_err(|e| anyhow::anyhow!("{materials}: {e}"))?;
+    match objects_file {
+        Some(file) => {
+            let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
+            let list: ObjectsOnly = serde_saphyr::from_str(&text)
+                .map_err(|e| anyhow::anyhow!("{}", sortcell::config::yaml_error(file, &e)))?;
+            let any_class: Vec<String>;
+            let classes = match classes {
+                Some(c) => c,
+                None => {
+                    any_class = list.objects.iter().filter_map(|o| o.expect.as_ref().map(|e| e.value.clone())).collect();
+                    &any_class
+                }
+            };
+            resolve(&list.objects, &library, classes).map_err(|e| anyhow::anyhow!("{file}: {e}"))
+        }
+        None => {
+            let conveyor = Conveyor::waste_sorting(&library, count, seed)?;
+            conveyor
+                .map(|a| {
+                    library.get(&a.material).cloned().ok_or_else(|| anyhow::anyhow!("material {} vanished", a.material))
+                })
+                .collect()
+        }
+    }
+}
+
+/// A parser for the policy file that names the file in its errors.
+pub fn policy_parser(path: &str) -> PolicyParser {
+    let path = path.to_string();
+    Box::new(move |text: &str| Policy::from_yaml_str(text).map_err(|e| format!("{path}: {e}")))
+}
+
+fn set_aside(journal: &Path) -> anyhow::Result<()> {
+    if journal.exists() {
+        let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+        let aside = journal.with_extension(format!("{stamp}.jsonl"));
+        std::fs::rename(journal, &aside).with_context(|| format!("setting {} aside", journal.display()))?;
+        eprintln!("previous journal kept as {}", aside.display());
+    }
+    Ok(())
+}
+
+/// Everything a run needs, resolved from the command line (and, for scenarios, the file).
+#[derive(Debug)]
+pub struct RunPlan {
+    pub args: Args,
+    pub faults: FaultPlan,
+    /// Policy file to use (a scenario runs on a working copy, so that edits stay in its folder).
+    pub policy_path: String,
+    pub config: CellConfig,
+    pub config_path: String,
+}
+
+impl RunPlan {
+    pub fn from_args(args: &Args) -> anyhow::Result<RunPlan> {
+        let text = std::fs::read_to_string(&args.config).with_context(|| format!("reading {}", args.config))?;
+        let config = CellConfig::from_yaml_str(&text, &args.config)?;
+        let policy_path = args.policy.clone().unwrap_or_else(|| config.policy.clone());
+        Ok(RunPlan { args: args.clone(), faults: FaultPlan::new(), policy_path, config, config_path: args.config.clone() })
+    }
+}
+
+/// The result of a run: the summary and the outcomes of the whole journal.
+#[derive(Debug)]
+pub struct RunReport {
+    pub summary: Summary,
+    pub outcomes: Vec<sortcell::orchestrator::Outcome>,
+    pub out_dir: PathBuf,
+}
+
+/// Runs the line to the end of the object stream (or Ctrl-C).
+pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
+    let started = Instant::now();
+    let args = &plan.args;
+    let config = &plan.config;
+    let cell_name = args.cell.clone().unwrap_or_else(|| config.cell.clone());
+    let ipc = IpcConfig::new(&cell_name, arm_service_name(config.arm))?;
+    let out_dir = PathBuf::from(args.out.clone().unwrap_or_else(|| config.out_dir.clone()));
+    std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let journal_path = PathBuf::from(args.journal.clone().unwrap_or_else(|| config.journal.clone()));
+    if let Some(parent) = journal_path.parent() {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    if args.fresh {
+        set_aside(&journal_path)?;
+    }
+    let watcher = PolicyWatcher::open(&plan.policy_path, policy_parser(&plan.policy_path))?;
+    let classes: Vec<String> =
+        watcher.policy().class_ids().map(str::to_string).chain(["unknown".to_string()]).collect();
+    for bin in watcher.policy().bins() {
+        if !config.base_from_bins.contains_key(bin) {
+            bail!("{}: the policy's bin '{bin}' has no pose in {}", plan.policy_path, plan.config_path);
+        }
+    }
+    // Validate the objects here, so a bad list fails before any process starts.
+    load_objects(&args.materials, args.objects.as_deref(), args.count, args.seed, Some(&classes))?;
+    let journal = Journal::open(&journal_path)?;
+
+    let removed = cleanup_stale(&ipc)?;
+    if removed > 0 {
+        tracing::info!(removed, "stale iceoryx2 nodes of a previous run removed");
+    }
+    let node = open_node(&ipc, NodeKind::Orchestrator.name())?;
+    let inputs = Inputs {
+        results: Receiver::open(&node, &ipc)?,
+        estimates: Receiver::open(&node, &ipc)?,
+        samples: Receiver::open(&node, &ipc)?,
+        heartbeats: Receiver::open(&node, &ipc)?,
+    };
+    let commands = Sender::<SkillCommand>::open(&node, &ipc)?;
+    let mut driver_args = vec![
+        "--cell".to_string(), cell_name.clone(),
+        "--config".to_string(), plan.config_path.clone(),
+        "--materials".to_string(), args.materials.clone(),
+        "--count".to_string(), args.count.to_string(),
+        "--seed".to_string(), args.seed.to_string(),
+    ];
+    if let Some(objects) = &args.objects {
+        driver_args.extend(["--objects".to_string(), objects.clone()]);
+    }
+    if args.real_time {
+        driver_args.push("--real-time".to_string());
+    }
+    let estimator_args =
+        vec!["--cell".to_string(), cell_name.clone(), "--arm".to_string(), ipc.arm.clone()];
+    let t = config.timeouts;
+    let mut supervisor = Supervisor::start(
+        &ipc,
+        vec![(NodeKind::Driver, driver_args), (NodeKind::Estimator, estimator_args)],
+        &inputs.heartbeats,
+        Duration::from_secs_f64(t.node_start_s),
+    )?;
+
+    let interrupts = Arc::new(AtomicU32::new(0));
+    let handler = interrupts.clone();
+    // A second handler registration (a second run in one process) is refused: keep the first.
+    let _ = ctrlc::set_handler(move || {
+        handler.fetch_add(1, Ordering::SeqCst);
+    });
+    let machine_config = MachineConfig {
+        reject_bin: watcher.policy().reject_bin().to_string(),
+        timeouts: PhaseTimeouts {
+            approach_s: t.pick_s,
+            grasp_s: t.pick_s,
+            squeeze_s: t.squeeze_s + t.estimate_s,
+            place_s: t.place_s,
+            halt_s: 2.0,
+        },
+    };
+    let mut cell = IpcCell::new(
+        commands,
+        config.squeeze,
+        watcher,
+        PathBuf::from(&plan.policy_path),
+        journal,
+        plan.faults.clone(),
+        Arc::new(AtomicBool::new(false)),
+    );
+    let mut machine = Orchestrator::new(machine_config, cell.recorded_ids());
+    let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !args.json;
+    let mut progress = |done: u64, correct: u64, state: &str| {
+        if live {
+            let accuracy = if done > 0 { 100.0 * correct as f64 / done as f64 } else { 100.0 };
+            eprint!("\r{done:>6} objects  {state:<28} accuracy so far {accuracy:5.1} %   ");
+        }
+    };
+    let result = run_loop(&mut machine, &mut cell, &inputs, &mut supervisor, &interrupts, &mut progress);
+    if live {
+        eprintln!();
+    }
+    let shutdown = Sender::<SkillCommand>::open(&node, &ipc)
+        .and_then(|s| s.send(SkillCommand::new(u64::MAX, 0, CommandKind::Shutdown)));
+    if let Err(e) = shutdown {
+        tracing::warn!(error = %e, "asking the driver to shut down");
+    }
+    supervisor.wait_exit(Duration::from_secs(1));
+    let curves = cell.curves().curves();
+    let policy = cell.policy().clone();
+    drop(supervisor);
+    result?;
+
+    let outcomes = read_outcomes(&journal_path)?;
+    let summary = Summary::from_outcomes(&outcomes, started.elapsed().as_secs_f64());
+    write_plots(&out_dir, &curves, &outcomes, &policy)?;
+    std::fs::write(out_dir.join("summary.json"), summary.to_json(&outcomes).to_string())?;
+    Ok(RunReport { summary, outcomes, out_dir })
+}
+
+fn write_plots(
+    out_dir: &Path,
+    curves: &[plot::Curve],
+    outcomes: &[sortcell::orchestrator::Outcome],
+    policy: &Policy,
+) -> anyhow::Result<()> {
+    std::fs::write(out_dir.join("stress_strain.svg"), plot::stress_strain_svg(curves))?;
+    let points: Vec<plot::KEtaPoint> = outcomes
+        .iter()
+        .filter_map(|o| {
+            let e = o.estimate.as_ref()?;
+            Some(plot::KEtaPoint {
+                class: o.class.clone().unwrap_or_else(|| "unknown".into()),
+                correct: o.expected.is_none() || o.class == o.expected,
+                k_pa: e.k_pa?,
+                eta_pa_s: e.eta_pa_s?,
+            })
+        })
+        .collect();
+    let boxes = plot::class_boxes(policy);
+    std::fs::write(out_dir.join("k_eta.svg"), plot::k_eta_svg(&points, &boxes))?;
+    Ok(())
+}
+
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let plan = RunPlan::from_args(args)?;
+    let report = execute(&plan)?;
+    print_report(&report, args.json, None)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints the summary (table or JSON, with `extra` keys merged into the JSON).
+pub fn print_report(report: &RunReport, json: bool, extra: Option<serde_json::Value>) -> anyhow::Result<()> {
+    if json {
+        let mut value = report.summary.to_json(&report.outcomes);
+        if let (Some(serde_json::Value::Object(extra)), serde_json::Value::Object(map)) = (extra, &mut value) {
+            map.extend(extra);
+        }
+        println!("{value}");
+    } else {
+        print!("{}", report.summary.table());
+        println!("plots and summary.json in {}", report.out_dir.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,51 @@
+//! `sortcell sim squeeze`: one simulated squeeze in the CSV schema on stdout.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use anyhow::{anyhow, Context};
+use clap::Subcommand;
+use robots::device::Device;
+use robots::sim::material::MaterialLibrary;
+use robots::sim::simulate_squeeze;
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one squeeze of a material from the library and write it as CSV to stdout.
+    Squeeze {
+        /// Material name (config/materials.yaml).
+        #[arg(long)]
+        material: String,
+        /// 2f85 (current), force (2F-85 with calibrated force), rg6, ft300.
+        #[arg(long, default_value = "2f85")]
+        device: String,
+        /// Squeeze speed (the FT300 presses at 30 mm/s; the RG6 steps regardless).
+        #[arg(long)]
+        speed_mm_s: Option<f64>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "config/materials.yaml")]
+        materials: String,
+    },
+}
+
+pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
+    let Command::Squeeze { material, device, speed_mm_s, seed, materials } = command;
+    let device = Device::from_name(device)
+        .ok_or_else(|| anyhow!("unknown device '{device}' (force, 2f85, rg6, ft300)"))?;
+    let text = std::fs::read_to_string(materials).with_context(|| format!("reading {materials}"))?;
+    let library = MaterialLibrary::from_yaml_str(&text).map_err(|e| anyhow!("{materials}: {e}"))?;
+    let m = library.get(material).ok_or_else(|| {
+        let names: Vec<&str> = library.materials().iter().map(|m| m.name.as_str()).collect();
+        anyhow!("unknown material '{material}' (known: {})", names.join(", "))
+    })?;
+    let speed = speed_mm_s.unwrap_or(match device {
+        Device::RobotiqFt300 => robots::device::robotiq_ft300::PRESS_SPEED_MM_S,
+        _ => 1.6,
+    });
+    let (device, samples) = simulate_squeeze(m, device, speed, *seed)?;
+    let mut csv = String::with_capacity(samples.len() * 32);
+    skills::recording::write_csv(device.effort_column(), &samples, &mut csv)?;
+    std::io::stdout().lock().write_all(csv.as_bytes())?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,509 @@
+//! Typed channels over a pub-sub service plus its `/ready` event service.
+//!
+//! - [`Sender<T>`]: publisher + notifier. [`Sender::send`] copies the value into shared memory,
+//!   delivers it, then signals the event (cheap when the receiver has not yet consumed the
+//!   previous signal: iceoryx2 coalesces pending notifications into one atomic flag).
+//! - [`Receiver<T>`]: subscriber + listener. [`Receiver::try_recv`] never blocks,
+//!   [`Receiver::recv_timeout`] blocks on the event while empty (idle phases),
+//!   [`Receiver::poll_for`] busy-polls (while a squeeze streams: ~1 µs instead of ~60-120 µs
+//!   wake-ups, see DESIGN 8).
+//! - [`wait_any`]: blocks until any of several receivers has data (one iceoryx2 WaitSet).
+//!
+//! # Quality of service (fixed per [`Topic`])
+//! | topic | subscriber buffer | delivery | publishers |
+//! |---|---|---|---|
+//! | `gripper_samples` | 4096 | lossless | 2 |
+//! | `estimates` | 1024 | lossless | 2 |
+//! | `commands`, `results` | 64 | lossless | 2 |
+//! | `heartbeat` | 16 | latest wins (safe overflow) | 4 |
+//!
+//! Lossless: no safe overflow; a full subscriber buffer makes `send` retry until the
+//! subscriber takes samples, for at most the send timeout (default 2 s, see
+//! [`Sender::open_with_timeout`]); then `send` fails with [`IpcError::Backpressure`] (that
+//! subscriber is stuck or dead). Up to 8 subscribers and 16 listeners per topic. A subscriber
+//! only receives what was sent after it was created (no history): create receivers before
+//! commanding the peer that produces.
+
+use std::marker::PhantomData;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{BackpressureAction, SendError};
+use iceoryx2::prelude::{
+    ipc, BackpressureStrategy, CallbackProgression, ServiceName, SignalHandlingMode, WaitSetBuilder,
+};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use super::names::Topic;
+use super::node::IpcNode;
+use super::payload::Message;
+use super::{IpcConfig, IpcError};
+
+/// Default time a lossless `send` waits for a full subscriber buffer to drain.
+pub const DEFAULT_SEND_TIMEOUT: Duration = Duration::from_secs(2);
+
+struct Qos {
+    buffer: usize,
+    lossless: bool,
+    max_publishers: usize,
+}
+
+const MAX_SUBSCRIBERS: usize = 8;
+const MAX_LISTENERS: usize = 16;
+
+fn qos(topic: Topic) -> Qos {
+    match topic {
+        Topic::GripperSamples => Qos {
+            buffer: 4096,
+            lossless: true,
+            max_publishers: 2,
+        },
+        Topic::Estimates => Qos {
+            buffer: 1024,
+            lossless: true,
+            max_publishers: 2,
+        },
+        Topic::Commands | Topic::Results => Qos {
+            buffer: 64,
+            lossless: true,
+            max_publishers: 2,
+        },
+        Topic::Heartbeat => Qos {
+            buffer: 16,
+            lossless: false,
+            max_publishers: 4,
+        },
+    }
+}
+
+fn service_error(service: &str, op: &'static str, cause: impl std::fmt::Debug) -> IpcError {
+    IpcError::Service {
+        service: service.to_owned(),
+        op,
+        cause: format!("{cause:?}"),
+    }
+}
+
+/// Opens (or creates) the pub-sub service of `T` and its `/ready` event service.
+fn open_services<T: Message>(
+    node: &IpcNode,
+    cfg: &IpcConfig,
+) -> Result<
+    (
+        String,
+        publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        event::PortFactory<ipc::Service>,
+    ),
+    IpcError,
+> {
+    let topic = T::TOPIC;
+    let q = qos(topic);
+    let name = cfg.service_name(topic)?;
+    let ready = cfg.ready_name(topic)?;
+    let service_name =
+        ServiceName::new(&name).map_err(|e| service_error(&name, "naming the service", e))?;
+    let ready_name =
+        ServiceName::new(&ready).map_err(|e| service_error(&ready, "naming the service", e))?;
+    let pubsub = node
+        .service_builder(&service_name)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(!q.lossless)
+        .subscriber_max_buffer_size(q.buffer)
+        .history_size(0)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .open_or_create()
+        .map_err(|e| service_error(&name, "opening the publish-subscribe service", e))?;
+    let events = node
+        .service_builder(&ready_name)
+        .event()
+        .max_notifiers(q.max_publishers)
+        .max_listeners(MAX_LISTENERS)
+        .open_or_create()
+        .map_err(|e| service_error(&ready, "opening the event service", e))?;
+    Ok((name, pubsub, events))
+}
+
+/// Publishes `T` on its topic and signals the topic's `/ready` event.
+#[derive(Debug)]
+pub struct Sender<T: Message> {
+    service: String,
+    send_timeout: Duration,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T: Message> Sender<T> {
+    /// A sender on `T::TOPIC` of the cell and arm of `cfg`, with [`DEFAULT_SEND_TIMEOUT`].
+    pub fn open(node: &IpcNode, cfg: &IpcConfig) -> Result<Self, IpcError> {
+        Self::open_with_timeout(node, cfg, DEFAULT_SEND_TIMEOUT)
+    }
+
+    /// As [`Sender::open`], with the longest a lossless send waits for a full subscriber.
+    pub fn open_with_timeout(
+        node: &IpcNode,
+        cfg: &IpcConfig,
+        send_timeout: Duration,
+    ) -> Result<Self, IpcError> {
+        let (service, pubsub, events) = open_services::<T>(node, cfg)?;
+        let publisher = pubsub
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
+                if info.elapsed_time >= send_timeout {
+                    BackpressureAction::DiscardDataAndFail
+                } else {
+                    BackpressureAction::Retry
+                }
+            })
+            .create()
+            .map_err(|e| service_error(&service, "creating the publisher", e))?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| service_error(&service, "creating the notifier", e))?;
+        Ok(Sender {
+            service,
+            send_timeout,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Delivers `value` to every connected subscriber and signals `/ready`. Returns how many
+    /// subscribers received it (0: nobody listens yet; the value is gone).
+    pub fn send(&self, value: T) -> Result<usize, IpcError> {
+        let delivered = self.publisher.send_copy(value).map_err(|e| match e {
+            SendError::UnableToDeliver => IpcError::Backpressure {
+                service: self.service.clone(),
+                waited: self.send_timeout,
+            },
+            other => service_error(&self.service, "sending", other),
+        })?;
+        self.notifier
+            .notify()
+            .map_err(|e| service_error(&self.service, "notifying", e))?;
+        Ok(delivered)
+    }
+
+    /// The pub-sub service name.
+    pub fn service_name(&self) -> &str {
+        &self.service
+    }
+}
+
+/// Receives `T` from its topic; can block on the topic's `/ready` event.
+#[derive(Debug)]
+pub struct Receiver<T: Message> {
+    service: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    _payload: PhantomData<T>,
+}
+
+impl<T: Message> Receiver<T> {
+    /// A receiver on `T::TOPIC` of the cell and arm of `cfg`.
+    pub fn open(node: &IpcNode, cfg: &IpcConfig) -> Result<Self, IpcError> {
+        let (service, pubsub, events) = open_services::<T>(node, cfg)?;
+        let subscriber = pubsub
+            .subscriber_builder()
+            .buffer_size(qos(T::TOPIC).buffer)
+            .create()
+            .map_err(|e| service_error(&service, "creating the subscriber", e))?;
+        let listener = events
+            .listener_builder()
+            .create()
+            .map_err(|e| service_error(&service, "creating the listener", e))?;
+        Ok(Receiver {
+            service,
+            subscriber,
+            listener,
+            _payload: PhantomData,
+        })
+    }
+
+    /// The oldest value not yet received, if any. Never blocks.
+    pub fn try_recv(&self) -> Result<Option<T>, IpcError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(service_error(&self.service, "receiving", e)),
+        }
+    }
+
+    /// The next value, blocking on the `/ready` event while none is there, for at most
+    /// `timeout` (`Ok(None)` then). For idle phases: no CPU while waiting, but each wake-up
+    /// costs tens of microseconds.
+    pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<T>, IpcError> {
+        let deadline = Instant::now().checked_add(timeout);
+        loop {
+            if let Some(value) = self.try_recv()? {
+                return Ok(Some(value));
+            }
+            let remaining = match deadline {
+                Some(deadline) => {
+                    let now = Instant::now();
+                    if now >= deadline {
+                        return Ok(None);
+                    }
+                    deadline - now
+                }
+                None => Duration::from_secs(3600),
+            };
+            match self.listener.timed_wait(|_| {}, remaining) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(service_error(&self.service, "waiting on the event", e)),
+            }
+        }
+    }
+
+    /// The next value, busy-polling for at most `timeout` (`Ok(None)` then). For the streaming
+    /// phase of a squeeze: about a microsecond from send to receipt, one core busy meanwhile.
+    pub fn poll_for(&self, timeout: Duration) -> Result<Option<T>, IpcError> {
+        let start = Instant::now();
+        loop {
+            if let Some(value) = self.try_recv()? {
+                return Ok(Some(value));
+            }
+            if start.elapsed() >= timeout {
+                return Ok(None);
+            }
+            std::hint::spin_loop();
+        }
+    }
+
+    /// The pub-sub service name.
+    pub fn service_name(&self) -> &str {
+        &self.service
+    }
+}
+
+/// Something [`wait_any`] can wait on: a [`Receiver`] of any payload type.
+pub trait Waitable {
+    /// The listener of the `/ready` event.
+    fn listener(&self) -> &Listener<ipc::Service>;
+    /// True when a value is waiting.
+    fn has_pending(&self) -> Result<bool, IpcError>;
+    /// The pub-sub service name (for errors).
+    fn service_name(&self) -> &str;
+}
+
+impl<T: Message> Waitable for Receiver<T> {
+    fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    fn has_pending(&self) -> Result<bool, IpcError> {
+        self.subscriber
+            .has_samples()
+            .map_err(|e| service_error(&self.service, "checking for samples", e))
+    }
+
+    fn service_name(&self) -> &str {
+        &self.service
+    }
+}
+
+/// Blocks until at least one of `receivers` has a value, or `timeout` passes. Returns whether
+/// one has a value; the caller then drains them with `try_recv`. A value that is already waiting
+/// returns at once. Uses one iceoryx2 WaitSet over the receivers' listeners (created per call:
+/// a few microseconds, negligible against the wake-up itself).
+pub fn wait_any(receivers: &[&dyn Waitable], timeout: Duration) -> Result<bool, IpcError> {
+    let services = || {
+        receivers
+            .iter()
+            .map(|r| r.service_name().to_owned())
+            .collect()
+    };
+    let wait_error = |op, cause: &dyn std::fmt::Debug| IpcError::Wait {
+        services: services(),
+        op,
+        cause: format!("{cause:?}"),
+    };
+    if receivers.is_empty() {
+        return Err(wait_error("waiting", &"no receivers given"));
+    }
+    for r in receivers {
+        if r.has_pending()? {
+            return Ok(true);
+        }
+    }
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| wait_error("creating the WaitSet", &e))?;
+    let mut guards = Vec::with_capacity(receivers.len());
+    for r in receivers {
+        guards.push(
+            waitset
+                .attach_notification(r.listener())
+                .map_err(|e| wait_error("attaching a listener", &e))?,
+        );
+    }
+    waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+        .map_err(|e| wait_error("waiting", &e))?;
+    drop(guards);
+    // Consume the signals so that the next wait blocks again; the data stays queued.
+    let mut any = false;
+    for r in receivers {
+        match r.listener().try_wait(|_| {}) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(service_error(r.service_name(), "consuming the event", e)),
+        }
+        any |= r.has_pending()?;
+    }
+    Ok(any)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use std::thread;
+
+    use robots::device::{Device, RawSample};
+
+    use super::*;
+    use crate::ipc::payload::{CommandKind, GripperSample, Heartbeat, SampleKind, SkillCommand};
+    use crate::ipc::{open_node, NodeKind};
+
+    const LONG: Duration = Duration::from_secs(10);
+
+    fn sample(i: u64) -> GripperSample {
+        let raw = RawSample {
+            time_s: i as f64 * 1e-3,
+            width_mm: 80.0 - i as f64 * 1e-3,
+            effort: i as f64,
+        };
+        GripperSample::sample(42, 0, Device::Robotiq2F85, raw)
+    }
+
+    #[test]
+    fn ten_thousand_samples_arrive_complete_and_in_order() {
+        const N: u64 = 10_000;
+        let cfg = IpcConfig::unique("stream", "gen3").unwrap();
+        let node = open_node(&cfg, "estimator").unwrap();
+        let rx = Receiver::<GripperSample>::open(&node, &cfg).unwrap();
+
+        let producer_cfg = cfg.clone();
+        let producer = thread::spawn(move || {
+            let node = open_node(&producer_cfg, "driver").unwrap();
+            let tx = Sender::<GripperSample>::open(&node, &producer_cfg).unwrap();
+            // The whole stream at once: 10,000 > the 4096 buffer, so the sender must wait.
+            (0..N).map(|i| tx.send(sample(i)).unwrap()).min()
+        });
+
+        let mut next = 0;
+        while next < N {
+            let got = rx.recv_timeout(LONG).unwrap().expect("stream stalled");
+            assert_eq!(got, sample(next), "sample {next}");
+            next += 1;
+        }
+        assert_eq!(producer.join().unwrap(), Some(1), "every send reached the subscriber");
+        assert_eq!(rx.try_recv().unwrap(), None);
+    }
+
+    #[test]
+    fn recv_timeout_wakes_on_a_later_send_and_times_out_when_idle() {
+        let cfg = IpcConfig::unique("wake", "gen3").unwrap();
+        let node = open_node(&cfg, "driver").unwrap();
+        let rx = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
+        assert_eq!(rx.recv_timeout(Duration::from_millis(20)).unwrap(), None);
+
+        let sender_cfg = cfg.clone();
+        let sender = thread::spawn(move || {
+            let node = open_node(&sender_cfg, "orchestrator").unwrap();
+            let tx = Sender::<SkillCommand>::open(&node, &sender_cfg).unwrap();
+            thread::sleep(Duration::from_millis(50));
+            tx.send(SkillCommand::new(7, 1, CommandKind::Approach)).unwrap()
+        });
+        let got = rx.recv_timeout(LONG).unwrap().expect("woken by the send");
+        assert_eq!((got.seq, got.kind()), (7, Some(CommandKind::Approach)));
+        assert_eq!(sender.join().unwrap(), 1);
+        assert_eq!(rx.poll_for(Duration::from_millis(5)).unwrap(), None);
+    }
+
+    #[test]
+    fn wait_any_reports_the_receiver_that_got_data() {
+        let cfg = IpcConfig::unique("any", "gen3").unwrap();
+        let node = open_node(&cfg, "orchestrator").unwrap();
+        let commands = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
+        let heartbeats = Receiver::<Heartbeat>::open(&node, &cfg).unwrap();
+        let both: [&dyn Waitable; 2] = [&commands, &heartbeats];
+        assert!(!wait_any(&both, Duration::from_millis(20)).unwrap());
+
+        let sender_cfg = cfg.clone();
+        let sender = thread::spawn(move || {
+            let node = open_node(&sender_cfg, "driver").unwrap();
+            let tx = Sender::<Heartbeat>::open(&node, &sender_cfg).unwrap();
+            thread::sleep(Duration::from_millis(50));
+            tx.send(Heartbeat::new(NodeKind::Driver, 3, 0.25)).unwrap()
+        });
+        assert!(wait_any(&both, LONG).unwrap());
+        assert_eq!(commands.try_recv().unwrap(), None);
+        let beat = heartbeats.try_recv().unwrap().expect("the heartbeat woke us");
+        assert_eq!((beat.node(), beat.seq), (Some(NodeKind::Driver), 3));
+        sender.join().unwrap();
+        // The signal was consumed: an idle wait times out again.
+        assert!(!wait_any(&both, Duration::from_millis(20)).unwrap());
+        assert!(wait_any(&[], Duration::ZERO).is_err());
+    }
+
+    #[test]
+    fn heartbeats_overflow_keeping_the_latest() {
+        let cfg = IpcConfig::unique("beat", "gen3").unwrap();
+        let node = open_node(&cfg, "orchestrator").unwrap();
+        let rx = Receiver::<Heartbeat>::open(&node, &cfg).unwrap();
+        let tx = Sender::<Heartbeat>::open_with_timeout(&node, &cfg, Duration::ZERO).unwrap();
+        for seq in 0..100 {
+            tx.send(Heartbeat::new(NodeKind::Estimator, seq, f64::NAN)).unwrap();
+        }
+        let mut seqs = Vec::new();
+        while let Some(beat) = rx.try_recv().unwrap() {
+            seqs.push(beat.seq);
+        }
+        let buffer = qos(Topic::Heartbeat).buffer as u64;
+        assert_eq!(seqs, (100 - buffer..100).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_full_lossless_buffer_fails_after_the_send_timeout() {
+        let cfg = IpcConfig::unique("full", "gen3").unwrap();
+        let node = open_node(&cfg, "orchestrator").unwrap();
+        let _rx = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
+        let tx =
+            Sender::<SkillCommand>::open_with_timeout(&node, &cfg, Duration::from_millis(30))
+                .unwrap();
+        let buffer = qos(Topic::Commands).buffer as u64;
+        for seq in 0..buffer {
+            assert_eq!(tx.send(SkillCommand::new(seq, 0, CommandKind::Approach)).unwrap(), 1);
+        }
+        match tx.send(SkillCommand::new(buffer, 0, CommandKind::Approach)) {
+            Err(IpcError::Backpressure { service, .. }) => {
+                assert_eq!(service, cfg.service_name(Topic::Commands).unwrap())
+            }
+            other => panic!("expected backpressure, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn cells_do_not_see_each_other() {
+        let a = IpcConfig::unique("iso", "gen3").unwrap();
+        let b = IpcConfig::unique("iso", "gen3").unwrap();
+        let node_a = open_node(&a, "driver").unwrap();
+        let node_b = open_node(&b, "estimator").unwrap();
+        let rx_b = Receiver::<GripperSample>::open(&node_b, &b).unwrap();
+        let tx_a = Sender::<GripperSample>::open(&node_a, &a).unwrap();
+        let end = GripperSample::finish(1, 0, Device::Force, 1.0, false);
+        assert_eq!(end.kind(), Some(SampleKind::End));
+        assert_eq!(tx_a.send(end).unwrap(), 0, "no subscriber in cell a");
+        assert_eq!(rx_b.poll_for(Duration::from_millis(10)).unwrap(), None);
+        // Same cell and arm does connect.
+        let tx_b = Sender::<GripperSample>::open(&node_b, &b).unwrap();
+        assert_eq!(tx_b.send(end).unwrap(), 1);
+        assert_eq!(rx_b.try_recv().unwrap(), Some(end));
+    }
+}

@@ -1,0 +1,125 @@
+//! Stress/strain curves of the squeezes, kept by the orchestrator for the run's plots.
+//!
+//! [`CurveRecorder`] listens to the same `gripper_samples` stream as the estimator, turns each
+//! squeeze into strain (L0 = the given thickness) and stress (calibrated force over the contact
+//! area) and, once the object's class is known, files the last squeeze under it. Memory is
+//! bounded: at most [`MAX_CURVES_PER_CLASS`] curves per class of at most [`MAX_POINTS`] points.
+
+use std::collections::BTreeMap;
+
+use robots::device::Device;
+
+use crate::ipc::payload::device_from_code;
+use crate::ipc::{GripperSample, SampleKind};
+use crate::plot::Curve;
+
+/// Curves kept per class.
+pub const MAX_CURVES_PER_CLASS: usize = 25;
+/// Points kept per curve (evenly decimated).
+pub const MAX_POINTS: usize = 300;
+
+#[derive(Debug)]
+struct Squeeze {
+    object_id: u64,
+    device: Device,
+    thickness_mm: f64,
+    area_mm2: f64,
+    strain: Vec<f64>,
+    stress_pa: Vec<f64>,
+}
+
+/// Collects the current squeeze and the filed curves.
+#[derive(Debug, Default)]
+pub struct CurveRecorder {
+    current: Option<Squeeze>,
+    filed: BTreeMap<String, Vec<Curve>>,
+}
+
+impl CurveRecorder {
+    /// Takes one message of the sample stream.
+    pub fn push(&mut self, sample: &GripperSample) {
+        match sample.kind() {
+            Some(SampleKind::Begin) => {
+                self.current = device_from_code(sample.device).map(|device| Squeeze {
+                    object_id: sample.object_id,
+                    device,
+                    thickness_mm: sample.thickness_mm,
+                    area_mm2: sample.contact_area_mm2,
+                    strain: Vec::new(),
+                    stress_pa: Vec::new(),
+                });
+            }
+            Some(SampleKind::Sample) => {
+                if let Some(s) = self.current.as_mut().filter(|s| s.object_id == sample.object_id) {
+                    let strain = (s.thickness_mm - sample.width_mm) / s.thickness_mm;
+                    let force_n = s.device.effort_to_force_n(sample.effort);
+                    if strain.is_finite() && force_n.is_finite() && strain >= 0.0 {
+                        s.strain.push(strain);
+                        s.stress_pa.push(force_n.max(0.0) / (s.area_mm2 * 1e-6));
+                    }
+                }
+            }
+            Some(SampleKind::End) | Some(SampleKind::Abort) | None => {}
+        }
+    }
+
+    /// Files the last squeeze of `object_id` under `class` (if there was one).
+    pub fn file(&mut self, object_id: u64, class: &str) {
+        let Some(squeeze) = self.current.take_if(|s| s.object_id == object_id) else {
+            return;
+        };
+        let curves = self.filed.entry(class.to_string()).or_default();
+        if curves.len() >= MAX_CURVES_PER_CLASS || squeeze.strain.is_empty() {
+            return;
+        }
+        let step = squeeze.strain.len().div_ceil(MAX_POINTS).max(1);
+        curves.push(Curve {
+            class: class.to_string(),
+            strain: squeeze.strain.iter().step_by(step).copied().collect(),
+            stress_pa: squeeze.stress_pa.iter().step_by(step).copied().collect(),
+        });
+    }
+
+    /// Every filed curve.
+    pub fn curves(&self) -> Vec<Curve> {
+        self.filed.values().flatten().cloned().collect()
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use robots::device::RawSample;
+
+    use super::*;
+
+    const START: RawSample = RawSample { time_s: 0.0, width_mm: 55.0, effort: 0.0 };
+
+    #[test]
+    fn squeezes_become_bounded_curves_per_class() {
+        let mut recorder = CurveRecorder::default();
+        for object_id in 0..(MAX_CURVES_PER_CLASS as u64 + 5) {
+            recorder.push(&GripperSample::begin(object_id, 1, Device::Force, START, Some(50.0), 1000.0));
+            for i in 0..1000 {
+                let raw = RawSample { time_s: i as f64, width_mm: 50.0 - i as f64 * 0.02, effort: i as f64 * 0.01 };
+                recorder.push(&GripperSample::sample(object_id, 1, Device::Force, raw));
+            }
+            recorder.push(&GripperSample::finish(object_id, 1, Device::Force, 1000.0, false));
+            recorder.file(object_id, "paper");
+        }
+        let curves = recorder.curves();
+        assert_eq!(curves.len(), MAX_CURVES_PER_CLASS);
+        assert!(curves[0].strain.len() <= MAX_POINTS);
+        // 10 N at 40 % strain on 1000 mm²: 10 kPa.
+        let last = curves[0].stress_pa.last().unwrap();
+        assert!((last - 9.99e3).abs() < 20.0, "{last}");
+    }
+
+    #[test]
+    fn a_squeeze_of_another_object_is_not_filed() {
+        let mut recorder = CurveRecorder::default();
+        recorder.push(&GripperSample::begin(1, 1, Device::Force, START, Some(50.0), 1000.0));
+        recorder.file(2, "paper");
+        assert!(recorder.curves().is_empty());
+    }
+}
