@@ -325,14 +325,15 @@ mod tests {
         arm.check_within_limits(joints_rad).unwrap();
     }
 
+    const POSES: usize = 1000;
+
     #[test]
     fn round_trips_1000_random_poses_per_arm() {
         for model in ArmModel::ALL {
             let arm = model.load().unwrap();
             let mut rng = ChaCha8Rng::seed_from_u64(2024);
             let mut worst = (0.0_f64, 0.0_f64);
-            let mut from_given_seed = 0;
-            for i in 0..1000 {
+            for i in 0..POSES {
                 let truth = random_joints(&arm, &mut rng);
                 let target = arm.fk_tcp(&truth).unwrap();
                 // A different seed: home for some, another random configuration for the rest.
@@ -352,15 +353,9 @@ mod tests {
                 );
                 assert!((dp - solution.residual_m).abs() < 1e-9);
                 worst = (worst.0.max(dp), worst.1.max(dr));
-                let near_seed = solution
-                    .joints_rad
-                    .iter()
-                    .zip(&seed)
-                    .all(|(q, s)| (q - s).abs() <= std::f64::consts::PI);
-                from_given_seed += usize::from(near_seed);
             }
             eprintln!(
-                "{model:?}: 1000/1000 solved, worst FK miss {:e} m {:e} rad, {from_given_seed} within pi of the seed",
+                "{model:?}: {POSES}/{POSES} solved, worst FK miss {:e} m {:e} rad",
                 worst.0, worst.1
             );
         }
