@@ -120,6 +120,9 @@ mod tests {
         let source = BTreeMap::from([(Feature::HcKPa, 15569.0)]);
         assert_eq!(source.feature(Feature::HcKPa), Some(15569.0));
         assert_eq!(source.feature(Feature::HcEtaPaS), None);
-        assert_eq!((&source).feature(Feature::HcKPa), Some(15569.0));
+        fn through<S: FeatureSource>(source: S) -> Option<f64> {
+            source.feature(Feature::HcKPa)
+        }
+        assert_eq!(through(&source), Some(15569.0));
     }
 }

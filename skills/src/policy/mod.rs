@@ -23,12 +23,13 @@
 //! estimate that lacks a feature a box names (or reports it as NaN/inf) does not match that
 //! box. Classes of equal priority must not overlap: see [`overlap`] for the exact rule.
 //!
-//! - [`feature`]: [`Feature`], [`FeatureSource`].
-//! - [`range`]: [`Range`], [`FeatureBox`].
-//! - [`schema`]: the validated [`Policy`] and [`Class`].
-//! - [`error`]: [`PolicyErrors`] (all problems of a file, each with line and column).
-//! - `yaml`, `validate`, [`overlap`]: text to positioned tree to policy.
-//! - [`classify`]: [`Classification`].
+//! Modules:
+//! - [`feature`] holds [`Feature`] and [`FeatureSource`];
+//! - [`range`] holds [`Range`] and [`FeatureBox`];
+//! - [`schema`] holds the validated [`Policy`] and [`Class`];
+//! - [`error`] holds [`PolicyErrors`] (all problems of a file, each with line and column);
+//! - `yaml`, `validate` and [`overlap`] turn text into a positioned tree, then a policy;
+//! - [`classify`] holds [`Classification`] and [`Policy::classify`].
 
 pub mod classify;
 pub mod error;
@@ -52,3 +53,6 @@ impl Policy {
         validate::policy_from_yaml_str(text)
     }
 }
+
+#[cfg(test)]
+mod shipped_tests;

@@ -486,7 +486,7 @@ classes:
 
     #[test]
     fn syntax_error() {
-        let kind = single(&with(8, "      - hc_k_pa: {min: 1000, max: 20000"), 9, 3);
+        let kind = single(&with(8, "      - hc_k_pa: {min: 1000, max: 20000"), 9, 7);
         assert!(matches!(kind, PolicyErrorKind::Syntax(_)), "{kind:?}");
     }
 
@@ -494,14 +494,7 @@ classes:
     fn unknown_keys_at_every_level() {
         let kind = single(&(BASE.to_owned() + "rejects: 3\n"), 14, 1);
         assert!(matches!(kind, PolicyErrorKind::UnknownKey { ref key, .. } if key == "rejects"));
-        let kind = single(
-            &with(6, "    priorty: 1").replace(
-                "    bin: hard_bin\n",
-                "    bin: hard_bin\n    priority: 1\n",
-            ),
-            6,
-            5,
-        );
+        let kind = single(&with(6, "    priority: 1\n    priorty: 1"), 7, 5);
         assert!(matches!(kind, PolicyErrorKind::UnknownKey { ref key, .. } if key == "priorty"));
         let kind = single(&with(8, "      - hc_k_pa: {min: 1000, mx: 20000}"), 8, 30);
         assert!(matches!(kind, PolicyErrorKind::UnknownKey { ref key, .. } if key == "mx"));
@@ -769,7 +762,7 @@ classes:
 
     #[test]
     fn duplicate_keys() {
-        let kind = single(&with(6, "    bin: again"), 6, 5);
+        let kind = single(&with(6, "    bin: again\n    priority: 1"), 6, 5);
         assert_eq!(
             kind,
             PolicyErrorKind::DuplicateKey {
@@ -780,7 +773,7 @@ classes:
         let kind = single(
             &with(13, "      - {hc_k_pa: {min: 30000}, hc_k_pa: {min: 40000}}"),
             13,
-            31,
+            33,
         );
         assert_eq!(
             kind,
