@@ -31,8 +31,8 @@ materials:
   - {name: carton, class: plastic, hunt_crossley: {k_pa: 16893, eta_pa_s: 28056, n: 0.77}, thickness_mm: 62, face_mm: [62, 165]}
   - {name: small_bottle, class: plastic, hunt_crossley: {k_pa: 17711, eta_pa_s: 1278, n: 2.55}, thickness_mm: 58, face_mm: [58, 120]}
   - {name: big_bottle, class: plastic, hunt_crossley: {k_pa: 19898, eta_pa_s: 1979, n: 5.40}, thickness_mm: 78, face_mm: [78, 200]}
-  - {name: aluminium_can, class: metal, hunt_crossley: {k_pa: 35705, eta_pa_s: 88685, n: 0.48}, thickness_mm: 66, face_mm: [66, 115], elastic_limit_strain: 0.12}
-  - {name: steel_can, class: metal, hunt_crossley: {k_pa: 44303, eta_pa_s: 35462, n: 0.60}, thickness_mm: 73, face_mm: [73, 105], elastic_limit_strain: 0.25}
+  - {name: aluminium_can, class: metal, hunt_crossley: {k_pa: 35705, eta_pa_s: 88685, n: 0.48}, thickness_mm: 66, face_mm: [66, 115], elastic_limit_strain: 0.70}
+  - {name: steel_can, class: metal, hunt_crossley: {k_pa: 44303, eta_pa_s: 35462, n: 0.60}, thickness_mm: 73, face_mm: [73, 105], elastic_limit_strain: 0.72}
 
   # Too stiff: strain below 0.01 at 60 N on the smallest pad.
   - {name: glass_jar, class: too_stiff, hunt_crossley: {k_pa: 2.0e7, eta_pa_s: 2.0e5, n: 1.0}, thickness_mm: 75, face_mm: [75, 110]}
