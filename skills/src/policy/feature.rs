@@ -14,25 +14,25 @@ use std::fmt;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Feature {
-    /// Hunt-Crossley stiffness K [Pa] (stress = K strain^n + eta strain^n strain_rate).
+    /// Hunt-Crossley stiffness K, Pa (stress = K strain^n + eta strain^n strain_rate).
     HcKPa,
-    /// Hunt-Crossley damping eta [Pa s].
+    /// Hunt-Crossley damping eta, Pa s.
     HcEtaPaS,
-    /// Hunt-Crossley exponent n [-].
+    /// Hunt-Crossley exponent n (dimensionless).
     HcN,
-    /// Coefficient of determination of the Hunt-Crossley fit [-].
+    /// Coefficient of determination of the Hunt-Crossley fit (dimensionless).
     HcR2,
-    /// Kelvin-Voigt stiffness K [Pa] (stress = K strain + eta strain_rate).
+    /// Kelvin-Voigt stiffness K, Pa (stress = K strain + eta strain_rate).
     KvKPa,
-    /// Kelvin-Voigt damping eta [Pa s].
+    /// Kelvin-Voigt damping eta, Pa s.
     KvEtaPaS,
-    /// Slope of one straight line over the whole compression curve [Pa].
+    /// Slope of one straight line over the whole compression curve, Pa.
     LinearModulusPa,
-    /// Largest engineering strain reached during the squeeze [-].
+    /// Largest engineering strain reached during the squeeze (dimensionless).
     MaxStrain,
-    /// Largest contact force during the squeeze [N].
+    /// Largest contact force during the squeeze, N.
     MaxForceN,
-    /// Energy lost over the compression/release cycle (hysteresis loop area) [J].
+    /// Energy lost over the compression/release cycle (hysteresis loop area), J.
     HysteresisEnergyJ,
 }
 

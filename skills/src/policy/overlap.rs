@@ -6,7 +6,8 @@
 //! that has every feature can then match both boxes, and file order alone would decide. Boxes
 //! that share no feature therefore always overlap. An overlap is an error reported at the later
 //! box; the fix is a gap on one shared feature or different priorities. Boxes of one class may
-//! overlap freely (any of them matching gives the same class).
+//! overlap freely (any of them matching gives the same class). A class with problems of its
+//! own (say, an unknown feature) is left out of this check until they are fixed.
 
 use super::error::{OverlapRegion, PolicyError, PolicyErrorKind};
 use super::validate::PlacedClass;

@@ -3,7 +3,7 @@
 //! - [`Policy`]: version, reject bin, and the classes in the order they are checked.
 //! - [`Class`]: id, bin, priority, optional description, and its boxes (any box matches).
 //!
-//! Values are built only by [`Policy::from_yaml_str`] (see [`super::validate`]), so every
+//! Values are built only by [`Policy::from_yaml_str`] (see the `validate` module), so every
 //! invariant of the file format holds. `Serialize` writes the same schema the file uses.
 
 use super::range::FeatureBox;

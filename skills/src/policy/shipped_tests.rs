@@ -172,3 +172,13 @@ fn estimates_between_the_classes_are_rejected() {
     let c = policy.classify(&waste_estimate(15000.0, Some(1500.0), 0.4));
     assert_eq!(c.class, UNKNOWN_CLASS);
 }
+
+#[test]
+fn serialized_policy_reads_back_as_the_same_policy() {
+    for text in [RECYCLING, RECYCLING_RG6] {
+        let policy = Policy::from_yaml_str(text).unwrap();
+        let written = serde_saphyr::to_string(&policy).unwrap();
+        let back = Policy::from_yaml_str(&written).unwrap_or_else(|e| panic!("{e}\n{written}"));
+        assert_eq!(back, policy, "{written}");
+    }
+}

@@ -227,7 +227,10 @@ impl Walker {
 
     /// One class, `None` when it has any problem of its own (all of them reported).
     fn class(&mut self, node: &Node, index: usize) -> Option<PlacedClass> {
-        let context = format!("classes[{index}]");
+        let context = match peek_id(node) {
+            Some(id) => format!("class `{id}`"),
+            None => format!("classes[{index}]"),
+        };
         let expected = "a mapping with id, bin, priority and match";
         let fields = self.fields(node, context.clone(), CLASS_KEYS, expected)?;
         let errors_before = self.errors.len();
@@ -240,7 +243,7 @@ impl Walker {
             }
         }
         // Messages about this class's boxes name it by id when it has a usable one.
-        let label = id.clone().unwrap_or(context);
+        let label = id.clone().unwrap_or_else(|| format!("classes[{index}]"));
 
         let bin = self
             .required(&fields, "bin")
@@ -406,6 +409,15 @@ impl Walker {
         }
         value
     }
+}
+
+/// The string value of the first `id` key of a mapping, to name the class in messages.
+fn peek_id(node: &Node) -> Option<&str> {
+    let Value::Map(entries) = &node.value else {
+        return None;
+    };
+    let (_, id) = entries.iter().find(|(k, _)| k.as_str() == Some("id"))?;
+    id.as_str().filter(|id| !id.is_empty())
 }
 
 fn known_features_text() -> String {
@@ -624,7 +636,7 @@ classes:
             kind,
             PolicyErrorKind::MissingKey {
                 key: "bin",
-                context: "classes[0]".into()
+                context: "class `soft`".into()
             }
         );
     }
@@ -641,9 +653,21 @@ classes:
         assert_eq!(
             keys,
             [
-                (4, 5, "missing `priority` in classes[0]".to_owned()),
-                (4, 5, "missing `match` in classes[0]".to_owned())
+                (4, 5, "missing `priority` in class `soft`".to_owned()),
+                (4, 5, "missing `match` in class `soft`".to_owned())
             ]
+        );
+    }
+
+    #[test]
+    fn class_without_id_is_named_by_index() {
+        let kind = single(&with(9, "  - description: no id"), 9, 5);
+        assert_eq!(
+            kind,
+            PolicyErrorKind::MissingKey {
+                key: "id",
+                context: "classes[1]".into()
+            }
         );
     }
 
