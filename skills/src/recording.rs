@@ -32,7 +32,9 @@ impl EffortColumn {
 
     /// Parses a header name.
     pub fn from_name(name: &str) -> Option<EffortColumn> {
-        [EffortColumn::ForceN, EffortColumn::CurrentA].into_iter().find(|c| c.name() == name)
+        [EffortColumn::ForceN, EffortColumn::CurrentA]
+            .into_iter()
+            .find(|c| c.name() == name)
     }
 }
 
@@ -53,13 +55,29 @@ pub enum RecordingError {
     #[error("expected 3 cells, found {found}, line {line}")]
     CellCount { line: usize, found: usize },
     #[error("non-numeric cell '{cell}' in column {column}, line {line}")]
-    NotNumeric { line: usize, column: &'static str, cell: String },
+    NotNumeric {
+        line: usize,
+        column: &'static str,
+        cell: String,
+    },
     #[error("{value} in column {column} is not a finite number (NaN or infinite), line {line}")]
-    NotFinite { line: usize, column: &'static str, value: String },
+    NotFinite {
+        line: usize,
+        column: &'static str,
+        value: String,
+    },
     #[error("non-monotonic time: {time_s} s is not after {previous_s} s, line {line}")]
-    NonMonotonicTime { line: usize, time_s: f64, previous_s: f64 },
+    NonMonotonicTime {
+        line: usize,
+        time_s: f64,
+        previous_s: f64,
+    },
     #[error("too few samples: {count} (need at least {min}), line {line}")]
-    TooFewSamples { line: usize, count: usize, min: usize },
+    TooFewSamples {
+        line: usize,
+        count: usize,
+        min: usize,
+    },
 }
 
 const COLUMNS: [&str; 2] = ["time_s", "width_mm"];
@@ -71,7 +89,9 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
     let column = header
         .strip_prefix("time_s,width_mm,")
         .and_then(|rest| EffortColumn::from_name(rest.trim()))
-        .ok_or_else(|| RecordingError::Header { found: header.to_string() })?;
+        .ok_or_else(|| RecordingError::Header {
+            found: header.to_string(),
+        })?;
     let names = [COLUMNS[0], COLUMNS[1], column.name()];
     let mut samples = Vec::with_capacity(text.len() / 28);
     let mut last_line = 1;
@@ -93,25 +113,44 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
                     cell: cell.to_string(),
                 })?;
                 if !value.is_finite() {
-                    return Err(RecordingError::NotFinite { line: line_no, column: names[count], value: cell.to_string() });
+                    return Err(RecordingError::NotFinite {
+                        line: line_no,
+                        column: names[count],
+                        value: cell.to_string(),
+                    });
                 }
                 values[count] = value;
             }
             count += 1;
         }
         if count != 3 {
-            return Err(RecordingError::CellCount { line: line_no, found: count });
+            return Err(RecordingError::CellCount {
+                line: line_no,
+                found: count,
+            });
         }
         let [time_s, width_mm, effort] = values;
         if let Some(previous) = samples.last().map(|s: &RawSample| s.time_s) {
             if time_s <= previous {
-                return Err(RecordingError::NonMonotonicTime { line: line_no, time_s, previous_s: previous });
+                return Err(RecordingError::NonMonotonicTime {
+                    line: line_no,
+                    time_s,
+                    previous_s: previous,
+                });
             }
         }
-        samples.push(RawSample { time_s, width_mm, effort });
+        samples.push(RawSample {
+            time_s,
+            width_mm,
+            effort,
+        });
     }
     if samples.len() < MIN_SAMPLES {
-        return Err(RecordingError::TooFewSamples { line: last_line, count: samples.len(), min: MIN_SAMPLES });
+        return Err(RecordingError::TooFewSamples {
+            line: last_line,
+            count: samples.len(),
+            min: MIN_SAMPLES,
+        });
     }
     Ok(Recording { column, samples })
 }
@@ -133,7 +172,12 @@ mod tests {
     fn good(n: usize) -> String {
         let mut text = String::from("time_s,width_mm,force_n\n");
         for i in 0..n {
-            text.push_str(&format!("{},{},{}\n", i as f64 * 0.1, 50.0 - i as f64 * 0.1, i as f64 * 0.01));
+            text.push_str(&format!(
+                "{},{},{}\n",
+                i as f64 * 0.1,
+                50.0 - i as f64 * 0.1,
+                i as f64 * 0.01
+            ));
         }
         text
     }
@@ -167,16 +211,39 @@ mod tests {
         let err = parse_csv(&with(0, "t,w,f")).unwrap_err();
         assert!(err.to_string().contains("line 1"), "{err}");
         let err = parse_csv(&with(4, "0.35,abc,0.1")).unwrap_err();
-        assert_eq!(err, RecordingError::NotNumeric { line: 5, column: "width_mm", cell: "abc".into() });
+        assert_eq!(
+            err,
+            RecordingError::NotNumeric {
+                line: 5,
+                column: "width_mm",
+                cell: "abc".into()
+            }
+        );
         let err = parse_csv(&with(6, "0.55,44.5,NaN")).unwrap_err();
-        assert!(matches!(err, RecordingError::NotFinite { line: 7, column: "force_n", .. }), "{err}");
+        assert!(
+            matches!(
+                err,
+                RecordingError::NotFinite {
+                    line: 7,
+                    column: "force_n",
+                    ..
+                }
+            ),
+            "{err}"
+        );
         let err = parse_csv(&with(3, "0.25,44.5")).unwrap_err();
         assert_eq!(err, RecordingError::CellCount { line: 4, found: 2 });
         let err = parse_csv(&with(8, "0.1,44.5,0.1")).unwrap_err();
-        assert!(matches!(err, RecordingError::NonMonotonicTime { line: 9, .. }), "{err}");
+        assert!(
+            matches!(err, RecordingError::NonMonotonicTime { line: 9, .. }),
+            "{err}"
+        );
         rows.truncate(5);
         let err = parse_csv(&rows.join("\n")).unwrap_err();
-        assert!(matches!(err, RecordingError::TooFewSamples { count: 4, .. }), "{err}");
+        assert!(
+            matches!(err, RecordingError::TooFewSamples { count: 4, .. }),
+            "{err}"
+        );
         assert_eq!(parse_csv("").unwrap_err(), RecordingError::Empty);
     }
 }

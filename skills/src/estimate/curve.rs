@@ -1,0 +1,183 @@
+//! The stress-strain curve of one squeeze, from validated samples and a contact span.
+//!
+//! - [`Curve`]: per in-contact sample strain, stress (Pa) and, for devices with a rate, the
+//!   strain rate (1/s); the contact, peak (maximum strain) and end indices; `L0` and the area.
+//! - [`build_curve`]: strain `(L0 - w) / L0`, stress `F / A` (A in m²), strain rate `-(dw/dt) / L0`
+//!   with `dw/dt = (SG d/di of w) / (SG d/di of t)` (Savitzky-Golay over the whole recording,
+//!   so contact and release edges see the free-air neighbours).
+//! - [`Curve::fit_set`]: the samples the viscoelastic fits use.
+//!
+//! The jaw reverses at the peak, where the rate jumps from `+v/L0` to `-v/L0`; any smoothing
+//! window that straddles the reversal blurs it. The fits therefore leave out the samples within
+//! half a window of the peak (`guard`).
+
+use robots::device::RawSample;
+
+use super::savgol::SavGol;
+use super::EstimateOptions;
+
+/// Automatic Savitzky-Golay window: about a tenth of the compression samples, odd, in
+/// `[AUTO_WINDOW_MIN, AUTO_WINDOW_MAX]`.
+pub const AUTO_WINDOW_MIN: usize = 5;
+pub const AUTO_WINDOW_MAX: usize = 31;
+
+/// One squeeze's curve. Vectors are indexed from the contact sample (`0` = contact).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    /// Absolute index of the contact sample.
+    pub contact: usize,
+    /// Absolute index of the first sample out of contact (or the sample count).
+    pub end: usize,
+    /// Index of the maximum-strain sample, relative to `contact`.
+    pub peak: usize,
+    pub l0_mm: f64,
+    pub area_m2: f64,
+    pub strain: Vec<f64>,
+    pub stress_pa: Vec<f64>,
+    pub rate_per_s: Option<Vec<f64>>,
+    /// Samples on each side of the peak left out of the viscoelastic fits.
+    pub guard: usize,
+    /// Mean jaw closing speed over the compression (mm/s), for devices with a rate.
+    pub compression_speed_mm_s: Option<f64>,
+}
+
+/// The samples of a viscoelastic fit: strain, stress and rate (if any), plus how many of them
+/// are from compression and from release.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FitSet {
+    pub strain: Vec<f64>,
+    pub stress_pa: Vec<f64>,
+    pub rate_per_s: Option<Vec<f64>>,
+    pub compression: usize,
+    pub release: usize,
+}
+
+/// Builds the curve of `samples[contact..end]` (`forces_n` calibrated, same length as
+/// `samples`).
+pub fn build_curve(
+    samples: &[RawSample],
+    forces_n: &[f64],
+    contact: usize,
+    end: usize,
+    opts: &EstimateOptions,
+) -> Curve {
+    let contact_width_mm = samples[contact].width_mm;
+    let l0_mm = opts.thickness_mm.unwrap_or(contact_width_mm);
+    let area_m2 = opts.contact_area_mm2() * 1e-6;
+    let strain: Vec<f64> = samples[contact..end]
+        .iter()
+        .map(|s| (l0_mm - s.width_mm) / l0_mm)
+        .collect();
+    let stress_pa: Vec<f64> = forces_n[contact..end].iter().map(|f| f / area_m2).collect();
+    // First maximum of strain.
+    let peak = strain
+        .iter()
+        .enumerate()
+        .fold(0, |best, (i, &e)| if e > strain[best] { i } else { best });
+    let rate = if opts.device.has_rate() {
+        width_rate(samples, peak + 1, opts)
+    } else {
+        None
+    };
+    let (rate_per_s, guard, compression_speed_mm_s) = match rate {
+        Some((dw_dt, window)) => {
+            let rate: Vec<f64> = dw_dt[contact..end].iter().map(|d| -d / l0_mm).collect();
+            let speed = -dw_dt[contact..=contact + peak].iter().sum::<f64>() / (peak + 1) as f64;
+            (Some(rate), window / 2, Some(speed))
+        }
+        None => (None, 0, None),
+    };
+    Curve {
+        contact,
+        end,
+        peak,
+        l0_mm,
+        area_m2,
+        strain,
+        stress_pa,
+        rate_per_s,
+        guard,
+        compression_speed_mm_s,
+    }
+}
+
+/// The Savitzky-Golay window for this squeeze (see [`AUTO_WINDOW_MIN`]), clamped to the
+/// recording length; `None` if no window above the order fits.
+pub fn savgol_window(
+    opts: &EstimateOptions,
+    compression_samples: usize,
+    total_samples: usize,
+) -> Option<usize> {
+    let wanted = opts.savgol_window.unwrap_or_else(|| {
+        let tenth = compression_samples / 10;
+        (tenth | 1).clamp(AUTO_WINDOW_MIN, AUTO_WINDOW_MAX)
+    });
+    let longest_odd = if total_samples % 2 == 1 {
+        total_samples
+    } else {
+        total_samples.saturating_sub(1)
+    };
+    let window = wanted.min(longest_odd);
+    (window > opts.savgol_order).then_some(window)
+}
+
+/// `dw/dt` (mm/s) at every sample by the SG chain rule, and the window used.
+fn width_rate(
+    samples: &[RawSample],
+    compression_samples: usize,
+    opts: &EstimateOptions,
+) -> Option<(Vec<f64>, usize)> {
+    let window = savgol_window(opts, compression_samples, samples.len())?;
+    let filter = SavGol::new(window, opts.savgol_order, 1).ok()?;
+    let widths: Vec<f64> = samples.iter().map(|s| s.width_mm).collect();
+    let times: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
+    let dw_di = filter.apply(&widths).ok()?;
+    let dt_di = filter.apply(&times).ok()?;
+    if dt_di.iter().any(|d| *d <= 0.0) {
+        return None;
+    }
+    Some((
+        dw_di.iter().zip(&dt_di).map(|(w, t)| w / t).collect(),
+        window,
+    ))
+}
+
+impl Curve {
+    /// Strain and stress of the compression (contact through peak).
+    pub fn compression(&self) -> (&[f64], &[f64]) {
+        (&self.strain[..=self.peak], &self.stress_pa[..=self.peak])
+    }
+
+    /// Number of release samples (after the peak, still in contact).
+    pub fn release_samples(&self) -> usize {
+        self.strain.len() - self.peak - 1
+    }
+
+    /// The viscoelastic fit samples: in contact, strain > 0, and (with a rate) farther than
+    /// `guard` samples from the peak.
+    pub fn fit_set(&self) -> FitSet {
+        let mut set = FitSet {
+            rate_per_s: self
+                .rate_per_s
+                .as_ref()
+                .map(|_| Vec::with_capacity(self.strain.len())),
+            ..FitSet::default()
+        };
+        for (i, (&e, &s)) in self.strain.iter().zip(&self.stress_pa).enumerate() {
+            if e <= 0.0 || (self.rate_per_s.is_some() && i.abs_diff(self.peak) <= self.guard) {
+                continue;
+            }
+            set.strain.push(e);
+            set.stress_pa.push(s);
+            if let (Some(out), Some(rate)) = (set.rate_per_s.as_mut(), self.rate_per_s.as_ref()) {
+                out.push(rate[i]);
+            }
+            if i <= self.peak {
+                set.compression += 1;
+            } else {
+                set.release += 1;
+            }
+        }
+        set
+    }
+}

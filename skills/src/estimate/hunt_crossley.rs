@@ -1,0 +1,229 @@
+//! Hunt-Crossley fit: `stress = strain^n (K + eta strain_rate)`, in stress space.
+//!
+//! - [`HuntCrossley`]: `K` (Pa), `eta` (Pa s, `None` without a rate), `n` and R² (stress space).
+//! - [`hunt_crossley_stress_pa`]: the model.
+//! - [`fit_hunt_crossley`]: initial guess from the log form, then Levenberg-Marquardt
+//!   ([`super::lm`]) on the stress residuals. Without a rate (RG6, or no release to separate
+//!   `eta` from `K`) it fits `stress = K strain^n` and reports no `eta`.
+//!
+//! Log form: `ln stress = ln K + n ln strain + ln(1 + (eta/K) rate)`
+//! `≈ ln K + n ln strain + (eta/K) rate`, a linear least squares in `(ln K, n, eta/K)`, weighted by
+//! `stress²` so that it approximates the stress-space problem (small, noisy stresses would
+//! dominate an unweighted log fit).
+
+use nalgebra::{SVector, Vector2, Vector3};
+use serde::Serialize;
+
+use super::lm::{levenberg_marquardt, NormalEquations};
+use super::ols::{r_squared, NormalSums};
+use super::{strain_span, MIN_FIT_SAMPLES, MIN_STRAIN_SPAN};
+
+/// Largest exponent accepted from a fit (the study's plastics reach about 5.4).
+pub const MAX_EXPONENT: f64 = 20.0;
+const MAX_ITERATIONS: usize = 100;
+
+/// Hunt-Crossley parameters in stress/strain space.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct HuntCrossley {
+    pub k_pa: f64,
+    pub eta_pa_s: Option<f64>,
+    pub n: f64,
+    pub r2: f64,
+}
+
+/// The model stress (Pa) at `strain` (> 0) and `rate_per_s`.
+pub fn hunt_crossley_stress_pa(
+    k_pa: f64,
+    eta_pa_s: f64,
+    n: f64,
+    strain: f64,
+    rate_per_s: f64,
+) -> f64 {
+    strain.powf(n) * (k_pa + eta_pa_s * rate_per_s)
+}
+
+/// Fits the model to samples with `strain > 0` (others are an error of the caller: `None`).
+/// `None` below [`MIN_FIT_SAMPLES`] samples or [`MIN_STRAIN_SPAN`] of strain, when no guess can
+/// be formed, or when the refined fit is not physical (`K <= 0`, `n` outside `(0, MAX_EXPONENT]`).
+pub fn fit_hunt_crossley(
+    strain: &[f64],
+    stress_pa: &[f64],
+    rate_per_s: Option<&[f64]>,
+) -> Option<HuntCrossley> {
+    if strain.len() < MIN_FIT_SAMPLES
+        || strain_span(strain) < MIN_STRAIN_SPAN
+        || strain.iter().any(|&e| e <= 0.0)
+    {
+        return None;
+    }
+    let ln_strain: Vec<f64> = strain.iter().map(|e| e.ln()).collect();
+    match rate_per_s {
+        Some(rate) => fit_viscous(&ln_strain, stress_pa, rate),
+        None => fit_elastic(&ln_strain, stress_pa),
+    }
+}
+
+fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCrossley> {
+    let mut log_form = NormalSums::<3>::default();
+    for ((&l, &s), &r) in ln_strain.iter().zip(stress).zip(rate) {
+        if s > 0.0 {
+            log_form.push([1.0, l, r], s.ln(), s * s);
+        }
+    }
+    let b = log_form.solve()?;
+    let k0 = b[0].exp();
+    let n0 = b[1].clamp(0.05, MAX_EXPONENT / 2.0);
+    let eta0 = b[2] * k0;
+    let max_rate = rate.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
+    if !(k0.is_finite() && eta0.is_finite()) || max_rate <= 0.0 {
+        return None;
+    }
+    let scale = Vector3::new(k0, eta0.abs().max(0.01 * k0 / max_rate), 1.0);
+    let sol = levenberg_marquardt(Vector3::new(k0, eta0, n0), scale, MAX_ITERATIONS, |p| {
+        let (k, eta, n) = (p[0], p[1], p[2]);
+        let mut ne = NormalEquations::default();
+        for ((&l, &s), &r) in ln_strain.iter().zip(stress).zip(rate) {
+            let e = (n * l).exp();
+            let visco = k + eta * r;
+            ne.push(e * visco - s, [e, e * r, l * e * visco]);
+        }
+        Some(ne)
+    })?;
+    let (k, eta, n) = (sol.params[0], sol.params[1], sol.params[2]);
+    let fitted = ln_strain
+        .iter()
+        .zip(rate)
+        .map(|(&l, &r)| (n * l).exp() * (k + eta * r));
+    finish(k, Some(eta), n, r_squared(stress, fitted)?)
+}
+
+fn fit_elastic(ln_strain: &[f64], stress: &[f64]) -> Option<HuntCrossley> {
+    let mut log_form = NormalSums::<2>::default();
+    for (&l, &s) in ln_strain.iter().zip(stress) {
+        if s > 0.0 {
+            log_form.push([1.0, l], s.ln(), s * s);
+        }
+    }
+    let b = log_form.solve()?;
+    let k0 = b[0].exp();
+    let n0 = b[1].clamp(0.05, MAX_EXPONENT / 2.0);
+    if !k0.is_finite() {
+        return None;
+    }
+    let sol = levenberg_marquardt(
+        Vector2::new(k0, n0),
+        Vector2::new(k0, 1.0),
+        MAX_ITERATIONS,
+        |p: &SVector<f64, 2>| {
+            let (k, n) = (p[0], p[1]);
+            let mut ne = NormalEquations::default();
+            for (&l, &s) in ln_strain.iter().zip(stress) {
+                let e = (n * l).exp();
+                ne.push(e * k - s, [e, l * e * k]);
+            }
+            Some(ne)
+        },
+    )?;
+    let (k, n) = (sol.params[0], sol.params[1]);
+    let fitted = ln_strain.iter().map(|&l| (n * l).exp() * k);
+    finish(k, None, n, r_squared(stress, fitted)?)
+}
+
+fn finish(k_pa: f64, eta_pa_s: Option<f64>, n: f64, r2: f64) -> Option<HuntCrossley> {
+    let physical = k_pa > 0.0 && n > 0.0 && n <= MAX_EXPONENT;
+    let finite =
+        k_pa.is_finite() && n.is_finite() && r2.is_finite() && eta_pa_s.is_none_or(f64::is_finite);
+    (physical && finite).then_some(HuntCrossley {
+        k_pa,
+        eta_pa_s,
+        n,
+        r2,
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// In-contact samples of a triangle squeeze: strain, rate, stress (clipped at 0 like a
+    /// gripper that cannot pull).
+    fn squeeze(
+        k: f64,
+        eta: f64,
+        n: f64,
+        eps_max: f64,
+        rate: f64,
+        count: usize,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (mut e, mut r, mut s) = (vec![], vec![], vec![]);
+        for i in (1..=count).chain((1..count).rev()) {
+            let compressing = e.len() < count;
+            let eps = eps_max * i as f64 / count as f64;
+            let rr = if compressing { rate } else { -rate };
+            e.push(eps);
+            r.push(rr);
+            s.push(hunt_crossley_stress_pa(k, eta, n, eps, rr).max(0.0));
+        }
+        (e, r, s)
+    }
+
+    #[test]
+    fn exact_recovery_of_the_study_materials() {
+        // (K, eta, n) of small_box, small_bottle, steel_can; 1.6 mm/s on ~50 mm.
+        for (k, eta, n) in [
+            (15569.0, 26466.0, 0.46),
+            (17711.0, 1278.0, 2.55),
+            (44303.0, 35462.0, 0.60),
+        ] {
+            let (e, r, s) = squeeze(k, eta, n, 0.6, 0.032, 300);
+            let hc = fit_hunt_crossley(&e, &s, Some(&r)).unwrap();
+            assert!((hc.k_pa - k).abs() < 1e-6 * k, "{hc:?}");
+            assert!((hc.eta_pa_s.unwrap() - eta).abs() < 1e-5 * eta, "{hc:?}");
+            assert!((hc.n - n).abs() < 1e-9, "{hc:?}");
+            assert!((hc.r2 - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn elastic_power_law_without_rate() {
+        let (e, _, s) = squeeze(20044.0, 0.0, 1.3, 0.5, 0.0, 100);
+        let hc = fit_hunt_crossley(&e, &s, None).unwrap();
+        assert!((hc.k_pa - 20044.0).abs() < 1e-6 && (hc.n - 1.3).abs() < 1e-10);
+        assert_eq!(hc.eta_pa_s, None);
+    }
+
+    #[test]
+    fn unsupported_inputs_give_none() {
+        let (e, r, s) = squeeze(2e4, 1e3, 1.0, 0.004, 0.03, 100);
+        assert!(
+            fit_hunt_crossley(&e, &s, Some(&r)).is_none(),
+            "0.4 % strain"
+        );
+        let (mut e, r, s) = squeeze(2e4, 1e3, 1.0, 0.5, 0.03, 100);
+        e[3] = 0.0;
+        assert!(fit_hunt_crossley(&e, &s, Some(&r)).is_none(), "zero strain");
+        assert!(
+            fit_hunt_crossley(&e[5..9], &s[5..9], None).is_none(),
+            "too few"
+        );
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn noiseless_random_materials(
+            k in 5e3f64..5e4, eta_frac in 0.0f64..0.5, n in 0.3f64..3.0,
+            rate in 0.02f64..2.0, eps_max in 0.3f64..0.8,
+        ) {
+            // eta such that eta * rate is up to half of K (release stays in contact).
+            let eta = eta_frac * k / rate;
+            let (e, r, s) = squeeze(k, eta, n, eps_max, rate, 200);
+            let hc = fit_hunt_crossley(&e, &s, Some(&r)).unwrap();
+            prop_assert!((hc.k_pa - k).abs() < 1e-5 * k, "{hc:?}");
+            prop_assert!((hc.eta_pa_s.unwrap() - eta).abs() < 1e-5 * (eta + 0.01 * k / rate), "{hc:?}");
+            prop_assert!((hc.n - n).abs() < 1e-6, "{hc:?}");
+        }
+    }
+}

@@ -1,0 +1,219 @@
+//! Savitzky-Golay smoothing and differentiation on a uniform index grid.
+//!
+//! - [`SavGol`]: the filter for one (window, order, derivative) triple: a `window x window`
+//!   table of weights, one row per evaluation position inside a window.
+//! - [`SavGol::apply`]: filters a series. Interior samples use the centred window; the first and
+//!   last `window / 2` samples evaluate the polynomial fitted to the first / last full window
+//!   (scipy's `mode='interp'`), so a polynomial of degree <= order is reproduced everywhere.
+//!
+//! Derivatives are per index step (`d^k y / di^k`); for time series divide by the matching
+//! derivative of the time stamps (chain rule), which also handles mildly non-uniform sampling.
+
+use nalgebra::DMatrix;
+
+/// Why a filter cannot be built or applied.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SavGolError {
+    #[error("Savitzky-Golay window must be odd and at least 1, got {0}")]
+    BadWindow(usize),
+    #[error("Savitzky-Golay order {order} must be below the window {window}")]
+    OrderTooHigh { order: usize, window: usize },
+    #[error("Savitzky-Golay derivative {deriv} exceeds the polynomial order {order}")]
+    DerivTooHigh { deriv: usize, order: usize },
+    #[error("series of {len} samples is shorter than the Savitzky-Golay window {window}")]
+    TooShort { len: usize, window: usize },
+}
+
+/// A Savitzky-Golay filter: least-squares polynomial of `order` over `window` samples,
+/// evaluated (or differentiated `deriv` times) at each sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SavGol {
+    window: usize,
+    /// Row `j` holds the weights that evaluate the fitted polynomial at position `j` of a window.
+    weights: Vec<f64>,
+}
+
+impl SavGol {
+    /// Builds the filter. `window` odd, `order < window`, `deriv <= order`.
+    pub fn new(window: usize, order: usize, deriv: usize) -> Result<Self, SavGolError> {
+        if window % 2 == 0 {
+            return Err(SavGolError::BadWindow(window));
+        }
+        if order >= window {
+            return Err(SavGolError::OrderTooHigh { order, window });
+        }
+        if deriv > order {
+            return Err(SavGolError::DerivTooHigh { deriv, order });
+        }
+        let half = window / 2;
+        // Positions scaled to [-1, 1] keep the Vandermonde matrix well conditioned.
+        let scale = half.max(1) as f64;
+        let u = |j: usize| (j as f64 - half as f64) / scale;
+        let terms = order + 1;
+        let vander = DMatrix::from_fn(window, terms, |j, k| u(j).powi(k as i32));
+        // Least-squares coefficients a = P y with P = R^-1 Q^T from the thin QR of V.
+        let qr = vander.qr();
+        let r = qr.r();
+        let q_t = qr.q().transpose();
+        let pinv = r
+            .solve_upper_triangular(&q_t)
+            .ok_or(SavGolError::OrderTooHigh { order, window })?;
+        let index_scale = scale.powi(deriv as i32);
+        let mut weights = vec![0.0; window * window];
+        for (j, row) in weights.chunks_exact_mut(window).enumerate() {
+            // d^deriv/du^deriv of u^k at u_j: k!/(k-deriv)! u^(k-deriv).
+            for k in deriv..terms {
+                let falling: f64 = ((k - deriv + 1)..=k).map(|f| f as f64).product();
+                let c = falling * u(j).powi((k - deriv) as i32) / index_scale;
+                for (w, p) in row.iter_mut().zip(pinv.row(k).iter()) {
+                    *w += c * p;
+                }
+            }
+        }
+        Ok(Self { window, weights })
+    }
+
+    /// The window length in samples.
+    pub fn window(&self) -> usize {
+        self.window
+    }
+
+    /// Filters `ys` (at least `window` samples) into a new series of the same length.
+    pub fn apply(&self, ys: &[f64]) -> Result<Vec<f64>, SavGolError> {
+        let mut out = vec![0.0; ys.len()];
+        self.apply_into(ys, &mut out)?;
+        Ok(out)
+    }
+
+    /// Filters `ys` into `out` (same length as `ys`).
+    pub fn apply_into(&self, ys: &[f64], out: &mut [f64]) -> Result<(), SavGolError> {
+        let (n, m) = (ys.len(), self.window);
+        if n < m || out.len() != n {
+            return Err(SavGolError::TooShort { len: n, window: m });
+        }
+        let half = m / 2;
+        let row = |j: usize| &self.weights[j * m..(j + 1) * m];
+        let dot = |w: &[f64], start: usize| -> f64 {
+            w.iter()
+                .zip(&ys[start..start + m])
+                .map(|(a, b)| a * b)
+                .sum()
+        };
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = if i < half {
+                dot(row(i), 0)
+            } else if i + half >= n {
+                dot(row(i + m - n), n - m)
+            } else {
+                dot(row(half), i - half)
+            };
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn poly(coeffs: &[f64], x: f64) -> f64 {
+        coeffs.iter().rev().fold(0.0, |acc, c| acc * x + c)
+    }
+
+    fn poly_deriv(coeffs: &[f64], deriv: usize) -> Vec<f64> {
+        let mut c = coeffs.to_vec();
+        for _ in 0..deriv {
+            c = c
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, v)| k as f64 * v)
+                .collect();
+        }
+        c
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        assert_eq!(SavGol::new(4, 2, 0), Err(SavGolError::BadWindow(4)));
+        assert!(matches!(
+            SavGol::new(5, 5, 0),
+            Err(SavGolError::OrderTooHigh { .. })
+        ));
+        assert!(matches!(
+            SavGol::new(5, 2, 3),
+            Err(SavGolError::DerivTooHigh { .. })
+        ));
+        let f = SavGol::new(7, 2, 0).unwrap();
+        assert!(matches!(
+            f.apply(&[1.0; 6]),
+            Err(SavGolError::TooShort { .. })
+        ));
+    }
+
+    #[test]
+    fn known_centre_weights() {
+        // The classic 5-point quadratic smoother: (-3, 12, 17, 12, -3) / 35.
+        let f = SavGol::new(5, 2, 0).unwrap();
+        let centre = &f.weights[2 * 5..3 * 5];
+        for (w, e) in centre.iter().zip([-3.0, 12.0, 17.0, 12.0, -3.0]) {
+            assert!((w - e / 35.0).abs() < 1e-14);
+        }
+        // And its first derivative: (-2, -1, 0, 1, 2) / 10.
+        let d = SavGol::new(5, 2, 1).unwrap();
+        for (w, e) in d.weights[10..15].iter().zip([-2.0, -1.0, 0.0, 1.0, 2.0]) {
+            assert!((w - e / 10.0).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn cubic_and_its_derivatives_are_exact_including_edges() {
+        let c = [1.5, -0.3, 0.02, -0.001];
+        let xs: Vec<f64> = (0..40).map(|i| i as f64).collect();
+        let ys: Vec<f64> = xs.iter().map(|&x| poly(&c, x)).collect();
+        for deriv in 0..=3 {
+            let f = SavGol::new(11, 3, deriv).unwrap();
+            let out = f.apply(&ys).unwrap();
+            let dc = poly_deriv(&c, deriv);
+            for (x, o) in xs.iter().zip(&out) {
+                let e = poly(&dc, *x);
+                assert!(
+                    (o - e).abs() < 1e-9 * (1.0 + e.abs()),
+                    "d{deriv} at {x}: {o} vs {e}"
+                );
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn polynomials_up_to_order_are_reproduced(
+            half in 1usize..15,
+            order_frac in 0.0f64..1.0,
+            deriv_frac in 0.0f64..1.0,
+            extra in 0usize..30,
+            coeffs in proptest::collection::vec(-1.0f64..1.0, 6),
+        ) {
+            let window = 2 * half + 1;
+            let order = ((order_frac * window.min(6) as f64) as usize).min(window - 1);
+            let deriv = (deriv_frac * (order + 1) as f64) as usize;
+            let deriv = deriv.min(order);
+            let degree = order;
+            let c: Vec<f64> = coeffs.iter().take(degree + 1).copied().collect();
+            let n = window + extra;
+            // Sample on x = i / n so that values stay O(1) for any degree.
+            let ys: Vec<f64> = (0..n).map(|i| poly(&c, i as f64 / n as f64)).collect();
+            let f = SavGol::new(window, order, deriv).unwrap();
+            let out = f.apply(&ys).unwrap();
+            let dc = poly_deriv(&c, deriv);
+            let per_index = (n as f64).powi(-(deriv as i32));
+            for (i, o) in out.iter().enumerate() {
+                let e = poly(&dc, i as f64 / n as f64) * per_index;
+                prop_assert!((o - e).abs() < 1e-9 * (1.0 + e.abs()), "i={i} {o} vs {e}");
+            }
+        }
+    }
+}
