@@ -54,9 +54,9 @@ pub const MAX_SQUEEZE_ATTEMPTS: u32 = 2;
 /// Place moves per object: into the class bin (or reject bin) and one more into the reject bin.
 pub const MAX_PLACE_ATTEMPTS: u32 = 2;
 
-/// Deadlines per phase, in simulated seconds.
+/// Deadlines per phase, in simulated seconds (a missing field takes its default).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct PhaseTimeouts {
     pub approach_s: f64,
     pub grasp_s: f64,
@@ -91,6 +91,17 @@ impl PhaseTimeouts {
     }
 }
 
+/// A configuration value the machine cannot run with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MachineConfigError {
+    #[error(
+        "orchestrator config: timeouts.{field} must be a positive number of seconds, got {value}"
+    )]
+    Timeout { field: &'static str, value: f64 },
+    #[error("orchestrator config: reject_bin must not be empty")]
+    EmptyRejectBin,
+}
+
 /// What the machine needs besides the context.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -99,6 +110,28 @@ pub struct MachineConfig {
     pub reject_bin: String,
     #[serde(default)]
     pub timeouts: PhaseTimeouts,
+}
+
+impl MachineConfig {
+    /// Checks that every deadline is positive and finite and the reject bin is named.
+    pub fn validate(&self) -> Result<(), MachineConfigError> {
+        if self.reject_bin.trim().is_empty() {
+            return Err(MachineConfigError::EmptyRejectBin);
+        }
+        let t = &self.timeouts;
+        for (field, value) in [
+            ("approach_s", t.approach_s),
+            ("grasp_s", t.grasp_s),
+            ("squeeze_s", t.squeeze_s),
+            ("place_s", t.place_s),
+            ("halt_s", t.halt_s),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(MachineConfigError::Timeout { field, value });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The phases that are timed in a record (Classify is timed but starts no action).

@@ -502,6 +502,33 @@ fn a_refused_duplicate_arrival_requests_the_next_object() {
     assert!(rig.fake.records.is_empty());
 }
 
+#[test]
+fn config_defaults_fill_missing_timeouts_and_validation_names_the_field() {
+    let cfg: MachineConfig =
+        serde_saphyr::from_str("reject_bin: red\ntimeouts:\n  squeeze_s: 60\n").unwrap();
+    assert_eq!(cfg.timeouts.squeeze_s, 60.0);
+    assert_eq!(cfg.timeouts.place_s, PhaseTimeouts::default().place_s);
+    assert_eq!(cfg.validate(), Ok(()));
+    assert!(serde_saphyr::from_str::<MachineConfig>("reject_bin: red\nbins: 3\n").is_err());
+
+    let mut bad = cfg.clone();
+    bad.timeouts.halt_s = 0.0;
+    let err = bad.validate().unwrap_err();
+    assert_eq!(
+        err,
+        MachineConfigError::Timeout {
+            field: "halt_s",
+            value: 0.0
+        }
+    );
+    assert!(err.to_string().contains("timeouts.halt_s"));
+    bad.timeouts.halt_s = f64::NAN;
+    assert!(bad.validate().is_err());
+    let mut bad = cfg;
+    bad.reject_bin = " ".into();
+    assert_eq!(bad.validate(), Err(MachineConfigError::EmptyRejectBin));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Paths with their records.
 
