@@ -181,3 +181,89 @@ impl Curve {
         set
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use robots::device::Device;
+
+    fn opts() -> EstimateOptions {
+        EstimateOptions {
+            thickness_mm: Some(40.0),
+            contact_area_mm2: Some(1000.0),
+            ..EstimateOptions::new(Device::Force)
+        }
+    }
+
+    #[test]
+    fn strain_stress_and_chain_rule_rate_with_non_uniform_time() {
+        // Time stamps drift quadratically (the sampling period grows by 10 % over the file);
+        // the gap closes at 2 mm/s, so w is quadratic in the index and the SG chain rule is exact.
+        let n = 200;
+        let samples: Vec<RawSample> = (0..n)
+            .map(|i| {
+                let i = i as f64;
+                let t = 0.02 * i + 1e-5 * i * i;
+                RawSample {
+                    time_s: t,
+                    width_mm: 45.0 - 2.0 * t,
+                    effort: 0.0,
+                }
+            })
+            .collect();
+        let forces: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+        let curve = build_curve(&samples, &forces, 10, n, &opts());
+        assert_eq!(curve.peak, n - 11, "maximum strain at the last sample");
+        assert!((curve.strain[0] - (40.0 - samples[10].width_mm) / 40.0).abs() < 1e-15);
+        assert!((curve.stress_pa[5] - forces[15] / 1e-3).abs() < 1e-9);
+        for r in curve.rate_per_s.as_ref().unwrap() {
+            assert!((r - 2.0 / 40.0).abs() < 1e-9, "{r}");
+        }
+        assert!((curve.compression_speed_mm_s.unwrap() - 2.0).abs() < 1e-9);
+        assert_eq!(curve.release_samples(), 0);
+    }
+
+    #[test]
+    fn fit_set_skips_the_reversal_and_non_positive_strain() {
+        let mut samples = vec![];
+        for i in 0..=100 {
+            let closed = if i <= 50 { i } else { 100 - i } as f64 * 0.2;
+            samples.push(RawSample {
+                time_s: i as f64 * 0.1,
+                width_mm: 41.0 - closed,
+                effort: 0.0,
+            });
+        }
+        let forces = vec![1.0; samples.len()];
+        let curve = build_curve(&samples, &forces, 0, samples.len(), &opts());
+        assert_eq!(curve.peak, 50);
+        // 51 compression samples / 10 -> auto window 5 -> guard 2.
+        assert_eq!(curve.guard, 2);
+        let set = curve.fit_set();
+        // Strain > 0 means width < 40 mm: samples 6..=94; minus 48..=52 around the peak.
+        assert_eq!(set.compression, 42);
+        assert_eq!(set.release, 42);
+        assert!(set.strain.iter().all(|&e| e > 0.0));
+        assert_eq!(set.rate_per_s.unwrap().len(), 84);
+    }
+
+    #[test]
+    fn windows_are_odd_clamped_and_above_the_order() {
+        let o = opts();
+        assert_eq!(savgol_window(&o, 500, 1000), Some(AUTO_WINDOW_MAX));
+        assert_eq!(savgol_window(&o, 100, 1000), Some(11));
+        assert_eq!(savgol_window(&o, 20, 1000), Some(AUTO_WINDOW_MIN));
+        let fixed = EstimateOptions {
+            savgol_window: Some(51),
+            ..o
+        };
+        assert_eq!(savgol_window(&fixed, 500, 40), Some(39));
+        let high = EstimateOptions {
+            savgol_order: 4,
+            savgol_window: Some(5),
+            ..fixed
+        };
+        assert_eq!(savgol_window(&high, 500, 4), None);
+    }
+}

@@ -165,6 +165,26 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+    #[test]
+    fn random_2f85_squeezes_at_slow_speed(
+        k in 1e4f64..5e4,
+        viscous in 0.02f64..0.08,
+        n in 0.3f64..2.6,
+        thickness in 40.0f64..80.0,
+        seed in 0u64..1_000_000,
+    ) {
+        // Current quantised to 1 mA, width noise 0.05 mm, 1.6 mm/s; eta * rate 2-8 % of K.
+        let eta = viscous * k * thickness / 1.6;
+        let mut sq = Squeeze::like_samples(Device::Robotiq2F85, k, eta, n, thickness, 1.6);
+        sq.seed = seed;
+        let sq = to_force(sq, 20.0);
+        let (hc, e) = hc_errors(&sq);
+        prop_assert!(e.k < 0.05 && e.n < 0.03 && e.eta < 0.15, "{hc:?} {sq:?}");
+    }
+}
+
 #[test]
 fn online_and_batch_are_identical() {
     for device in [Device::Force, Device::Robotiq2F85, Device::OnRobotRg6] {
