@@ -125,7 +125,7 @@ pub enum Event {
     ActionFailed(Phase, String),
     /// The deadline armed for `Phase` expired.
     Timeout(Phase),
-    /// Stop now: the object in the cell (if any) is recorded as "stopped: <phase>".
+    /// Stop now: the object in the cell (if any) is recorded as `"stopped: <phase>"`.
     Stop,
     /// Internal completion event: [`super::Orchestrator::handle`] sends it itself right after
     /// the machine enters Classifying (the policy is synchronous). The loop never sends it;

@@ -7,15 +7,15 @@
 //!   already recorded); its handlers are the transition table.
 //!
 //! ```text
-//! Idle ─Start─► WaitingForObject ─ObjectArrived─► ┌ InCell ─────────────────────────────────┐
-//!   ▲                 │  ▲                        │ ┌ Picking ───────────┐                  │
-//!   │                 │  └──── recorded ───────── │ │ Approach ► Grasp   │► Squeezing       │
-//!   │   NoMoreObjects │                           │ └────────────────────┘   │ EstimateReady│
-//!   │   / Stop        ▼                           │ Classifying ◄────────────┘ ► Placing    │
-//!   │              Stopped ◄── Stopping ◄─ Stop ─ │ ┌ Fault ─────────────────────────────┐  │
-//!                                                 │ │ Resqueezing (attempt 2), Rejecting │  │
-//!                                                 │ └────────────────────────────────────┘  │
-//!                                                 └─────────────────────────────────────────┘
+//! Idle ─Start─► WaitingForObject ─ObjectArrived─► InCell ─recorded─► WaitingForObject
+//!  │ Stop            │ NoMoreObjects, Stop           │ Stop: record "stopped: <phase>"
+//!  ▼                 ▼                               ▼
+//! Stopped ◄──────────┴───────────────────── Stopping (halt, wait for the in-flight action)
+//!
+//! InCell  = Picking { Approach → Grasp } → Squeezing → Classifying → Placing
+//!           Fault { Resqueezing (attempt 2), Rejecting (place in the reject bin) }
+//! Squeezing fails → Resqueezing ─EstimateReady─► Classifying
+//! Resqueezing, Grasp or Placing fails → Rejecting
 //! ```
 //!
 //! Rules (each ends the object with exactly one record before the machine leaves it):
@@ -25,7 +25,7 @@
 //!   Rejecting (the object may be in the gripper).
 //! - place fails → Rejecting (second place, into the reject bin); a second place failure →
 //!   record (bin `None`) and stop (Stopping if the failed move may still run, else Stopped).
-//! - `Stop` in any InCell state → record "stopped: <phase>" → Stopping (halt, wait for the
+//! - `Stop` in any InCell state → record `"stopped: <phase>"` → Stopping (halt, wait for the
 //!   in-flight action to settle or the halt deadline) or Stopped when nothing is in flight.
 //! - a record that cannot be written stops the cell (no next object without a durable journal).
 //! - an arrival whose id is already recorded (a restarted run, a duplicate from the stub) is

@@ -988,3 +988,141 @@ proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// With the real journal: restart without duplicates, reproducible journals.
+
+/// A context that records into a real [`Journal`] and uses the real wall clock.
+struct JournalCtx {
+    journal: crate::orchestrator::Journal,
+    now_s: f64,
+}
+
+impl CellContext for JournalCtx {
+    type RecordError = crate::orchestrator::JournalError;
+    fn request_object(&mut self) {}
+    fn approach(&mut self, _: &Arrival) {}
+    fn grasp(&mut self, _: &Arrival) {}
+    fn squeeze(&mut self, _: &Arrival, _: u32) {}
+    fn classify(&mut self, estimate: &Estimate) -> Classification {
+        Fake::default().classify(estimate)
+    }
+    fn place(&mut self, _: &Arrival, _: &str) {}
+    fn halt(&mut self) {}
+    fn record(&mut self, outcome: &Record) -> Result<(), Self::RecordError> {
+        self.journal.append(outcome)
+    }
+    fn arm_timeout(&mut self, _: Phase, _: f64) {}
+    fn disarm_timeout(&mut self) {}
+    fn stop_requested(&self) -> bool {
+        false
+    }
+    fn now_sim_s(&self) -> f64 {
+        self.now_s
+    }
+}
+
+fn one_object(id: u64, k_pa: f64) -> Vec<Event> {
+    vec![
+        Event::ObjectArrived(arrival(id)),
+        Event::ApproachDone,
+        Event::GraspDone,
+        Event::EstimateReady(estimate(k_pa)),
+        Event::PlaceDone,
+    ]
+}
+
+fn run_into(ctx: &mut JournalCtx, orch: &mut Orchestrator<JournalCtx>, events: &[Event]) {
+    for e in events {
+        ctx.now_s += 1.25;
+        orch.handle(e, ctx);
+    }
+}
+
+#[test]
+fn restart_after_a_crash_continues_the_journal_without_duplicates() {
+    use crate::orchestrator::{read_outcomes, Journal};
+    let dir = crate::orchestrator::test_util::TempDir::new("machine-restart");
+    let path = dir.path().join("journal.jsonl");
+
+    let mut ctx = JournalCtx {
+        journal: Journal::open(&path).unwrap(),
+        now_s: 0.0,
+    };
+    let mut orch = Orchestrator::new(config(), []);
+    let mut events = vec![Event::Start];
+    events.extend(one_object(0, 15000.0));
+    events.extend(one_object(1, 30000.0));
+    // Object 2 enters, then the process dies mid-squeeze (no record yet).
+    events.extend(one_object(2, 15000.0).into_iter().take(3));
+    run_into(&mut ctx, &mut orch, &events);
+    assert_eq!(orch.current_object(), Some(2));
+    drop(orch);
+    drop(ctx);
+
+    let journal = Journal::open(&path).unwrap();
+    assert_eq!(journal.next_object_id(), 2);
+    let mut orch = Orchestrator::new(config(), journal.recorded_ids().iter().copied());
+    let mut ctx = JournalCtx {
+        journal,
+        now_s: 100.0,
+    };
+    let mut events = vec![Event::Start];
+    // A stale re-delivery of object 1 is refused; object 2 (re-presented) is done once.
+    events.push(Event::ObjectArrived(arrival(1)));
+    events.extend(one_object(2, 15000.0));
+    events.push(Event::NoMoreObjects);
+    run_into(&mut ctx, &mut orch, &events);
+    assert!(orch.is_stopped());
+
+    let ids: Vec<u64> = read_outcomes(&path)
+        .unwrap()
+        .iter()
+        .map(|o| o.object_id)
+        .collect();
+    assert_eq!(ids, [0, 1, 2]);
+}
+
+#[test]
+fn two_runs_of_one_scenario_give_identical_journals_but_for_the_wall_clock() {
+    use crate::orchestrator::{Journal, WALL_CLOCK_KEY};
+    let dir = crate::orchestrator::test_util::TempDir::new("machine-repro");
+    let mut scenario = vec![Event::Start];
+    scenario.extend(one_object(0, 15000.0));
+    scenario.extend([
+        Event::ObjectArrived(arrival(1)),
+        Event::ApproachDone,
+        Event::GraspDone,
+        Event::EstimateRejected("no contact".into()),
+        Event::EstimateReady(estimate(31000.0)),
+        Event::ActionFailed(Phase::Place, "unreachable".into()),
+        Event::PlaceDone,
+        Event::NoMoreObjects,
+    ]);
+    let mut journals = Vec::new();
+    for run in 0..2 {
+        let path = dir.path().join(format!("run{run}.jsonl"));
+        let mut ctx = JournalCtx {
+            journal: Journal::open(&path).unwrap(),
+            now_s: 0.0,
+        };
+        let mut orch = Orchestrator::new(config(), []);
+        run_into(&mut ctx, &mut orch, &scenario);
+        assert!(orch.is_stopped());
+        journals.push(std::fs::read_to_string(&path).unwrap());
+    }
+    let strip = |text: &str| -> Vec<String> {
+        text.lines()
+            .map(|line| {
+                let mut v: serde_json::Value = serde_json::from_str(line).unwrap();
+                let wall = v.as_object_mut().unwrap().remove(WALL_CLOCK_KEY);
+                assert!(wall.is_some_and(|w| w.as_f64().is_some_and(|s| s > 1.0e9)));
+                v.to_string()
+            })
+            .collect()
+    };
+    let (a, b) = (strip(&journals[0]), strip(&journals[1]));
+    assert_eq!(a.len(), 2);
+    assert_eq!(a, b);
+    assert!(a[1].contains("squeeze: estimate rejected: no contact; place: failed: unreachable"));
+}
