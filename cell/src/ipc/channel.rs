@@ -35,7 +35,7 @@ use iceoryx2::port::{BackpressureAction, SendError};
 use iceoryx2::prelude::{
     ipc, BackpressureStrategy, CallbackProgression, ServiceName, SignalHandlingMode, WaitSetBuilder,
 };
-use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::service::port_factory::{event, publish_subscribe, PortFactory as _};
 
 use super::names::Topic;
 use super::node::IpcNode;
@@ -87,18 +87,15 @@ fn service_error(service: &str, op: &'static str, cause: impl std::fmt::Debug) -
     }
 }
 
+/// The pub-sub service of a topic and its `/ready` event service.
+struct Services<T: Message> {
+    name: String,
+    pubsub: publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    events: event::PortFactory<ipc::Service>,
+}
+
 /// Opens (or creates) the pub-sub service of `T` and its `/ready` event service.
-fn open_services<T: Message>(
-    node: &IpcNode,
-    cfg: &IpcConfig,
-) -> Result<
-    (
-        String,
-        publish_subscribe::PortFactory<ipc::Service, T, ()>,
-        event::PortFactory<ipc::Service>,
-    ),
-    IpcError,
-> {
+fn open_services<T: Message>(node: &IpcNode, cfg: &IpcConfig) -> Result<Services<T>, IpcError> {
     let topic = T::TOPIC;
     let q = qos(topic);
     let name = cfg.service_name(topic)?;
@@ -124,7 +121,11 @@ fn open_services<T: Message>(
         .max_listeners(MAX_LISTENERS)
         .open_or_create()
         .map_err(|e| service_error(&ready, "opening the event service", e))?;
-    Ok((name, pubsub, events))
+    Ok(Services {
+        name,
+        pubsub,
+        events,
+    })
 }
 
 /// Publishes `T` on its topic and signals the topic's `/ready` event.
@@ -132,6 +133,8 @@ fn open_services<T: Message>(
 pub struct Sender<T: Message> {
     service: String,
     send_timeout: Duration,
+    lossless: bool,
+    pubsub: publish_subscribe::PortFactory<ipc::Service, T, ()>,
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
 }
@@ -148,7 +151,11 @@ impl<T: Message> Sender<T> {
         cfg: &IpcConfig,
         send_timeout: Duration,
     ) -> Result<Self, IpcError> {
-        let (service, pubsub, events) = open_services::<T>(node, cfg)?;
+        let Services {
+            name: service,
+            pubsub,
+            events,
+        } = open_services::<T>(node, cfg)?;
         let publisher = pubsub
             .publisher_builder()
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
@@ -165,28 +172,72 @@ impl<T: Message> Sender<T> {
             .notifier_builder()
             .create()
             .map_err(|e| service_error(&service, "creating the notifier", e))?;
-        Ok(Sender {
+        let sender = Sender {
             service,
             send_timeout,
+            lossless: qos(T::TOPIC).lossless,
+            pubsub,
             publisher,
             notifier,
-        })
+        };
+        // Wake idle receivers so that they connect to the new publisher (see `send`).
+        sender.notify()?;
+        Ok(sender)
     }
 
-    /// Delivers `value` to every connected subscriber and signals `/ready`. Returns how many
-    /// subscribers received it (0: nobody listens yet; the value is gone).
-    pub fn send(&self, value: T) -> Result<usize, IpcError> {
-        let delivered = self.publisher.send_copy(value).map_err(|e| match e {
+    fn notify(&self) -> Result<(), IpcError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| service_error(&self.service, "notifying", e))
+    }
+
+    fn send_once(&self, value: T) -> Result<usize, IpcError> {
+        self.publisher.send_copy(value).map_err(|e| match e {
             SendError::UnableToDeliver => IpcError::Backpressure {
                 service: self.service.clone(),
                 waited: self.send_timeout,
             },
             other => service_error(&self.service, "sending", other),
-        })?;
-        self.notifier
-            .notify()
-            .map_err(|e| service_error(&self.service, "notifying", e))?;
+        })
+    }
+
+    /// Delivers `value` to every subscriber and signals `/ready`. Returns how many subscribers
+    /// received it (0 when there is none: the value is gone).
+    ///
+    /// A subscriber connects to a publisher lazily, on its first receive after the publisher
+    /// appeared; iceoryx2 drops (without error) a sample for a not-yet-connected subscriber
+    /// whose buffer is full. On lossless topics this `send` therefore notices "delivered to
+    /// nobody although a subscriber exists", signals the event (so that a blocked receiver
+    /// wakes and connects) and retries until delivered or the send timeout passes
+    /// ([`IpcError::Backpressure`]). A subscriber that is connected and full makes the send
+    /// wait (retry) up to the same timeout.
+    pub fn send(&self, value: T) -> Result<usize, IpcError> {
+        let mut delivered = self.send_once(value)?;
+        if delivered == 0
+            && self.lossless
+            && self.pubsub.dynamic_config().number_of_subscribers() > 0
+        {
+            let start = Instant::now();
+            while delivered == 0 {
+                if start.elapsed() >= self.send_timeout {
+                    return Err(IpcError::Backpressure {
+                        service: self.service.clone(),
+                        waited: self.send_timeout,
+                    });
+                }
+                self.notify()?;
+                std::thread::sleep(Duration::from_micros(50));
+                delivered = self.send_once(value)?;
+            }
+        }
+        self.notify()?;
         Ok(delivered)
+    }
+
+    /// Subscribers currently registered on the service (connected or not yet).
+    pub fn subscriber_count(&self) -> usize {
+        self.pubsub.dynamic_config().number_of_subscribers()
     }
 
     /// The pub-sub service name.
@@ -207,7 +258,11 @@ pub struct Receiver<T: Message> {
 impl<T: Message> Receiver<T> {
     /// A receiver on `T::TOPIC` of the cell and arm of `cfg`.
     pub fn open(node: &IpcNode, cfg: &IpcConfig) -> Result<Self, IpcError> {
-        let (service, pubsub, events) = open_services::<T>(node, cfg)?;
+        let Services {
+            name: service,
+            pubsub,
+            events,
+        } = open_services::<T>(node, cfg)?;
         let subscriber = pubsub
             .subscriber_builder()
             .buffer_size(qos(T::TOPIC).buffer)
@@ -381,6 +436,22 @@ mod tests {
         GripperSample::sample(42, 0, Device::Robotiq2F85, raw)
     }
 
+    /// Bit-exact identity of a sample (NaN fields compare equal).
+    fn bits(s: &GripperSample) -> [u64; 10] {
+        [
+            s.object_id,
+            u64::from(s.attempt),
+            u64::from(s.kind),
+            u64::from(s.device),
+            u64::from(s._pad),
+            s.time_s.to_bits(),
+            s.width_mm.to_bits(),
+            s.effort.to_bits(),
+            s.thickness_mm.to_bits(),
+            s.contact_area_mm2.to_bits(),
+        ]
+    }
+
     #[test]
     fn ten_thousand_samples_arrive_complete_and_in_order() {
         const N: u64 = 10_000;
@@ -389,21 +460,27 @@ mod tests {
         let rx = Receiver::<GripperSample>::open(&node, &cfg).unwrap();
 
         let producer_cfg = cfg.clone();
+        let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
         let producer = thread::spawn(move || {
             let node = open_node(&producer_cfg, "driver").unwrap();
             let tx = Sender::<GripperSample>::open(&node, &producer_cfg).unwrap();
             // The whole stream at once: 10,000 > the 4096 buffer, so the sender must wait.
-            (0..N).map(|i| tx.send(sample(i)).unwrap()).min()
+            let min_delivered = (0..N).map(|i| tx.send(sample(i)).unwrap()).min();
+            // A publisher must outlive the receipt of its samples.
+            let _ = done_rx.recv_timeout(LONG);
+            min_delivered
         });
 
         let mut next = 0;
         while next < N {
             let got = rx.recv_timeout(LONG).unwrap().expect("stream stalled");
-            assert_eq!(got, sample(next), "sample {next}");
+            assert_eq!(bits(&got), bits(&sample(next)), "sample {next}");
             next += 1;
         }
-        assert_eq!(producer.join().unwrap(), Some(1), "every send reached the subscriber");
         assert_eq!(rx.try_recv().unwrap(), None);
+        done_tx.send(()).unwrap();
+        let min_delivered = producer.join().unwrap();
+        assert_eq!(min_delivered, Some(1), "every send reached the subscriber");
     }
 
     #[test]
@@ -414,14 +491,21 @@ mod tests {
         assert_eq!(rx.recv_timeout(Duration::from_millis(20)).unwrap(), None);
 
         let sender_cfg = cfg.clone();
+        let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
         let sender = thread::spawn(move || {
             let node = open_node(&sender_cfg, "orchestrator").unwrap();
             let tx = Sender::<SkillCommand>::open(&node, &sender_cfg).unwrap();
             thread::sleep(Duration::from_millis(50));
-            tx.send(SkillCommand::new(7, 1, CommandKind::Approach)).unwrap()
+            let delivered = tx
+                .send(SkillCommand::new(7, 1, CommandKind::Approach))
+                .unwrap();
+            // A publisher must outlive the receipt of its samples.
+            let _ = done_rx.recv_timeout(LONG);
+            delivered
         });
         let got = rx.recv_timeout(LONG).unwrap().expect("woken by the send");
         assert_eq!((got.seq, got.kind()), (7, Some(CommandKind::Approach)));
+        done_tx.send(()).unwrap();
         assert_eq!(sender.join().unwrap(), 1);
         assert_eq!(rx.poll_for(Duration::from_millis(5)).unwrap(), None);
     }
@@ -436,17 +520,28 @@ mod tests {
         assert!(!wait_any(&both, Duration::from_millis(20)).unwrap());
 
         let sender_cfg = cfg.clone();
+        let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
         let sender = thread::spawn(move || {
             let node = open_node(&sender_cfg, "driver").unwrap();
             let tx = Sender::<Heartbeat>::open(&node, &sender_cfg).unwrap();
             thread::sleep(Duration::from_millis(50));
-            tx.send(Heartbeat::new(NodeKind::Driver, 3, 0.25)).unwrap()
+            let delivered = tx.send(Heartbeat::new(NodeKind::Driver, 3, 0.25)).unwrap();
+            let _ = done_rx.recv_timeout(LONG);
+            delivered
         });
-        assert!(wait_any(&both, LONG).unwrap());
-        assert_eq!(commands.try_recv().unwrap(), None);
-        let beat = heartbeats.try_recv().unwrap().expect("the heartbeat woke us");
+        // Woken first by the new sender (a signal without data, so that receivers connect),
+        // then by the heartbeat.
+        let start = Instant::now();
+        let beat = loop {
+            assert!(start.elapsed() < LONG, "no heartbeat");
+            if wait_any(&both, LONG).unwrap() {
+                assert_eq!(commands.try_recv().unwrap(), None);
+                break heartbeats.try_recv().unwrap().expect("has_pending said so");
+            }
+        };
         assert_eq!((beat.node(), beat.seq), (Some(NodeKind::Driver), 3));
-        sender.join().unwrap();
+        done_tx.send(()).unwrap();
+        assert_eq!(sender.join().unwrap(), 1);
         // The signal was consumed: an idle wait times out again.
         assert!(!wait_any(&both, Duration::from_millis(20)).unwrap());
         assert!(wait_any(&[], Duration::ZERO).is_err());
@@ -459,7 +554,8 @@ mod tests {
         let rx = Receiver::<Heartbeat>::open(&node, &cfg).unwrap();
         let tx = Sender::<Heartbeat>::open_with_timeout(&node, &cfg, Duration::ZERO).unwrap();
         for seq in 0..100 {
-            tx.send(Heartbeat::new(NodeKind::Estimator, seq, f64::NAN)).unwrap();
+            tx.send(Heartbeat::new(NodeKind::Estimator, seq, f64::NAN))
+                .unwrap();
         }
         let mut seqs = Vec::new();
         while let Some(beat) = rx.try_recv().unwrap() {
@@ -473,13 +569,18 @@ mod tests {
     fn a_full_lossless_buffer_fails_after_the_send_timeout() {
         let cfg = IpcConfig::unique("full", "gen3").unwrap();
         let node = open_node(&cfg, "orchestrator").unwrap();
-        let _rx = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
-        let tx =
-            Sender::<SkillCommand>::open_with_timeout(&node, &cfg, Duration::from_millis(30))
-                .unwrap();
+        let rx = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
+        let tx = Sender::<SkillCommand>::open_with_timeout(&node, &cfg, Duration::from_millis(30))
+            .unwrap();
+        // Connected subscriber (it received once since the publisher appeared), never reading.
+        assert_eq!(rx.try_recv().unwrap(), None);
         let buffer = qos(Topic::Commands).buffer as u64;
         for seq in 0..buffer {
-            assert_eq!(tx.send(SkillCommand::new(seq, 0, CommandKind::Approach)).unwrap(), 1);
+            assert_eq!(
+                tx.send(SkillCommand::new(seq, 0, CommandKind::Approach))
+                    .unwrap(),
+                1
+            );
         }
         match tx.send(SkillCommand::new(buffer, 0, CommandKind::Approach)) {
             Err(IpcError::Backpressure { service, .. }) => {
@@ -504,6 +605,7 @@ mod tests {
         // Same cell and arm does connect.
         let tx_b = Sender::<GripperSample>::open(&node_b, &b).unwrap();
         assert_eq!(tx_b.send(end).unwrap(), 1);
-        assert_eq!(rx_b.try_recv().unwrap(), Some(end));
+        let got = rx_b.try_recv().unwrap().expect("same cell connects");
+        assert_eq!(bits(&got), bits(&end));
     }
 }

@@ -710,7 +710,10 @@ mod tests {
 
     #[test]
     fn estimate_layout() {
-        assert_eq!((size_of::<EstimateMsg>(), align_of::<EstimateMsg>()), (312, 8));
+        assert_eq!(
+            (size_of::<EstimateMsg>(), align_of::<EstimateMsg>()),
+            (312, 8)
+        );
         let v = EstimateMsg::absent(1, 0, false);
         let table = [
             field!(v, EstimateMsg, object_id),
@@ -763,7 +766,10 @@ mod tests {
 
     #[test]
     fn command_and_result_layout() {
-        assert_eq!((size_of::<SkillCommand>(), align_of::<SkillCommand>()), (112, 8));
+        assert_eq!(
+            (size_of::<SkillCommand>(), align_of::<SkillCommand>()),
+            (112, 8)
+        );
         let c = SkillCommand::new(1, 2, CommandKind::Place);
         let table = [
             field!(c, SkillCommand, seq),
@@ -778,10 +784,25 @@ mod tests {
             field!(c, SkillCommand, fault_param),
             field!(c, SkillCommand, bin),
         ];
-        let doc = [(0, 8), (8, 8), (16, 4), (20, 4), (24, 8), (32, 8), (40, 8), (48, 4), (52, 4), (56, 8), (64, 48)];
+        let doc = [
+            (0, 8),
+            (8, 8),
+            (16, 4),
+            (20, 4),
+            (24, 8),
+            (32, 8),
+            (40, 8),
+            (48, 4),
+            (52, 4),
+            (56, 8),
+            (64, 48),
+        ];
         assert_eq!(table, doc);
 
-        assert_eq!((size_of::<SkillResult>(), align_of::<SkillResult>()), (344, 8));
+        assert_eq!(
+            (size_of::<SkillResult>(), align_of::<SkillResult>()),
+            (344, 8)
+        );
         let r = SkillResult::for_command(&c, ResultStatus::Ok);
         let table = [
             field!(r, SkillResult, seq),
@@ -848,7 +869,7 @@ mod tests {
             assert_eq!(EstimateStatus::from_code(k.code()), Some(*k));
         }
         assert_eq!(SampleKind::from_code(4), None);
-        assert_eq!(CommandKind::from_code(5), None);
+        assert_eq!(CommandKind::from_code(CommandKind::ALL.len() as u32), None);
         assert_eq!(CommandKind::Shutdown.code(), 4);
         for d in Device::ALL {
             assert_eq!(device_from_code(device_code(d)), Some(d));
@@ -884,9 +905,15 @@ mod tests {
         assert!(end.width_mm.is_nan() && end.contact_area_mm2.is_nan());
 
         let cmd = SkillCommand::new(5, 9, CommandKind::Place).with_bin("paper");
-        assert_eq!((cmd.kind(), cmd.bin_str()), (Some(CommandKind::Place), "paper"));
+        assert_eq!(
+            (cmd.kind(), cmd.bin_str()),
+            (Some(CommandKind::Place), "paper")
+        );
         let res = SkillResult::failed(&cmd, "bin unreachable").with_truth("cardboard", "paper");
-        assert_eq!((res.seq, res.object_id, res.kind()), (5, 9, Some(CommandKind::Place)));
+        assert_eq!(
+            (res.seq, res.object_id, res.kind()),
+            (5, 9, Some(CommandKind::Place))
+        );
         assert_eq!(res.status(), Some(ResultStatus::Failed));
         assert_eq!(
             (res.error_str(), res.material_str(), res.truth_class_str()),
