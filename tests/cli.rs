@@ -10,12 +10,23 @@ use common::{run, scratch, sortcell, stderr, stdout};
 use serde_json::Value;
 
 fn lines(text: &str) -> Vec<Value> {
-    text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    text.lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 /// A simulated recording written to a file.
 fn simulated(dir: &std::path::Path, material: &str, device: &str, seed: u64) -> String {
-    let out = run(&["sim", "squeeze", "--material", material, "--device", device, "--seed", &seed.to_string()]);
+    let out = run(&[
+        "sim",
+        "squeeze",
+        "--material",
+        material,
+        "--device",
+        device,
+        "--seed",
+        &seed.to_string(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let path = dir.join(format!("{material}_{device}_{seed}.csv"));
     std::fs::write(&path, &out.stdout).unwrap();
@@ -24,11 +35,31 @@ fn simulated(dir: &std::path::Path, material: &str, device: &str, seed: u64) -> 
 
 #[test]
 fn sim_squeeze_round_trips_through_estimate_on_stdin() {
-    let sim = run(&["sim", "squeeze", "--material", "steel_can", "--device", "2f85", "--seed", "4"]);
+    let sim = run(&[
+        "sim",
+        "squeeze",
+        "--material",
+        "steel_can",
+        "--device",
+        "2f85",
+        "--seed",
+        "4",
+    ]);
     assert!(sim.status.success(), "{}", stderr(&sim));
     assert!(stdout(&sim).starts_with("time_s,width_mm,current_a\n"));
     let mut child = sortcell()
-        .args(["estimate", "--device", "2f85", "--thickness-mm", "73", "--object-face-mm", "73x105", "--policy", "policies/recycling.yaml", "-"])
+        .args([
+            "estimate",
+            "--device",
+            "2f85",
+            "--thickness-mm",
+            "73",
+            "--object-face-mm",
+            "73x105",
+            "--policy",
+            "policies/recycling.yaml",
+            "-",
+        ])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
@@ -58,7 +89,10 @@ fn bad_files_get_an_error_line_and_the_others_are_still_estimated() {
     };
     let good_text = std::fs::read_to_string(&good).unwrap();
     let mut rows: Vec<&str> = good_text.lines().collect();
-    let header = write("header.csv", &good_text.replacen("time_s,width_mm,force_n", "t,w,f", 1));
+    let header = write(
+        "header.csv",
+        &good_text.replacen("time_s,width_mm,force_n", "t,w,f", 1),
+    );
     let cell = {
         let mut r = rows.clone();
         r[5] = "0.3,abc,0.1";
@@ -83,7 +117,17 @@ fn bad_files_get_an_error_line_and_the_others_are_still_estimated() {
         .join("\n");
     let no_contact = write("nocontact.csv", &free_air);
     let missing = dir.join("missing.csv").to_str().unwrap().to_string();
-    let files = [&good, &header, &cell, &nan, &time, &few, &no_contact, &missing, &good];
+    let files = [
+        &good,
+        &header,
+        &cell,
+        &nan,
+        &time,
+        &few,
+        &no_contact,
+        &missing,
+        &good,
+    ];
     let mut args = vec!["estimate", "--thickness-mm", "48"];
     args.extend(files.iter().map(|s| s.as_str()));
     let out = run(&args);
@@ -95,14 +139,29 @@ fn bad_files_get_an_error_line_and_the_others_are_still_estimated() {
     }
     let error = |i: usize| v[i]["error"].as_str().unwrap_or_default().to_string();
     assert!(v[0]["hunt_crossley"]["k_pa"].is_number(), "{}", v[0]);
-    assert!(error(1).contains("header") && error(1).contains("line 1"), "{}", error(1));
-    assert!(error(2).contains("line 6") && error(2).contains("abc"), "{}", error(2));
+    assert!(
+        error(1).contains("header") && error(1).contains("line 1"),
+        "{}",
+        error(1)
+    );
+    assert!(
+        error(2).contains("line 6") && error(2).contains("abc"),
+        "{}",
+        error(2)
+    );
     assert!(error(3).contains("line 8"), "{}", error(3));
-    assert!(error(4).contains("line 11") || error(4).contains("line 10"), "{}", error(4));
+    assert!(
+        error(4).contains("line 11") || error(4).contains("line 10"),
+        "{}",
+        error(4)
+    );
     assert!(error(5).contains("too few"), "{}", error(5));
     assert!(error(6).contains("no contact"), "{}", error(6));
     assert!(error(7).contains("cannot read"), "{}", error(7));
-    assert_eq!(v[8]["samples"], v[0]["samples"], "the last good file is still estimated");
+    assert_eq!(
+        v[8]["samples"], v[0]["samples"],
+        "the last good file is still estimated"
+    );
 }
 
 #[test]
@@ -120,7 +179,12 @@ fn an_rg6_recording_has_no_eta_and_json_nulls_it() {
 
 #[test]
 fn policy_check_accepts_shipped_policies_and_names_line_and_column() {
-    let out = run(&["policy", "check", "policies/recycling.yaml", "policies/recycling_rg6.yaml"]);
+    let out = run(&[
+        "policy",
+        "check",
+        "policies/recycling.yaml",
+        "policies/recycling_rg6.yaml",
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let dir = scratch("cli-policy");
     let text = std::fs::read_to_string(common::repo().join("policies/recycling.yaml")).unwrap();
@@ -136,22 +200,55 @@ fn policy_check_accepts_shipped_policies_and_names_line_and_column() {
 
 #[test]
 fn robot_fk_ik_and_info() {
-    let out = run(&["robot", "fk", "--robot", "kinova_gen3", "--joints", "0,0,0,0,0,0,0"]);
+    let out = run(&[
+        "robot",
+        "fk",
+        "--robot",
+        "kinova_gen3",
+        "--joints",
+        "0,0,0,0,0,0,0",
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
     assert_eq!(v["frame"], "tool_frame");
-    let p: Vec<f64> = v["position_m"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let p: Vec<f64> = v["position_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     // Kinova's published check point: tool_frame at about (0, -0.0249, 1.3074) m at zero.
-    assert!(p[0].abs() < 1e-3 && (p[1] + 0.0249).abs() < 1e-3 && (p[2] - 1.3074).abs() < 1e-3, "{p:?}");
+    assert!(
+        p[0].abs() < 1e-3 && (p[1] + 0.0249).abs() < 1e-3 && (p[2] - 1.3074).abs() < 1e-3,
+        "{p:?}"
+    );
     assert!(v["quat_wxyz"][0].as_f64().unwrap() >= 0.0);
 
-    let out = run(&["robot", "ik", "--robot", "ur10", "--position", "0.8,0.0,0.1", "--quat", "0,1,0,0"]);
+    let out = run(&[
+        "robot",
+        "ik",
+        "--robot",
+        "ur10",
+        "--position",
+        "0.8,0.0,0.1",
+        "--quat",
+        "0,1,0,0",
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
     assert_eq!(v["joints_rad"].as_array().unwrap().len(), 6);
     assert!(v["residual_m"].as_f64().unwrap() < 1e-5);
 
-    let out = run(&["robot", "ik", "--robot", "ur10", "--position", "3,0,0.1", "--quat", "0,1,0,0"]);
+    let out = run(&[
+        "robot",
+        "ik",
+        "--robot",
+        "ur10",
+        "--position",
+        "3,0,0.1",
+        "--quat",
+        "0,1,0,0",
+    ]);
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("unreachable"), "{}", stderr(&out));
 
@@ -159,5 +256,9 @@ fn robot_fk_ik_and_info() {
     assert!(out.status.success());
     let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
     assert_eq!(v["joints"].as_array().unwrap().len(), 6);
-    assert!(v["frames"].as_array().unwrap().iter().any(|f| f == "rg6_tcp"));
+    assert!(v["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|f| f == "rg6_tcp"));
 }

@@ -7,15 +7,20 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 /// The repository root (the tests run the binary from there, like a user).
 pub fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 /// A fresh scratch folder under target/, unique per test and process.
 pub fn scratch(name: &str) -> PathBuf {
     static N: AtomicU32 = AtomicU32::new(0);
-    let dir = repo()
-        .join("target/test-scratch")
-        .join(format!("{name}-{}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+    let dir = repo().join("target/test-scratch").join(format!(
+        "{name}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -24,7 +29,11 @@ pub fn scratch(name: &str) -> PathBuf {
 /// A cell name no other test (or run) uses: isolates the iceoryx2 services.
 pub fn cell_name(tag: &str) -> String {
     static N: AtomicU32 = AtomicU32::new(0);
-    format!("t{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst))
+    format!(
+        "t{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    )
 }
 
 /// `sortcell ARGS...` run from the repository root.

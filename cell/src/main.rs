@@ -7,7 +7,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
-#[command(name = "sortcell", version, about = "Robotic waste-sorting cell: squeeze, estimate, classify, place")]
+#[command(
+    name = "sortcell",
+    version,
+    about = "Robotic waste-sorting cell: squeeze, estimate, classify, place"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -58,5 +62,8 @@ fn init_logging(line: bool) {
     let default = if line { "info" } else { "warn" };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
 }

@@ -45,9 +45,17 @@ pub struct Args {
 }
 
 fn parse_face(text: &str) -> anyhow::Result<(f64, f64)> {
-    let (w, h) = text.split_once(['x', 'X']).ok_or_else(|| anyhow!("--object-face-mm: expected WxH, got '{text}'"))?;
-    let w: f64 = w.trim().parse().with_context(|| format!("--object-face-mm: '{w}' is not a number"))?;
-    let h: f64 = h.trim().parse().with_context(|| format!("--object-face-mm: '{h}' is not a number"))?;
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| anyhow!("--object-face-mm: expected WxH, got '{text}'"))?;
+    let w: f64 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--object-face-mm: '{w}' is not a number"))?;
+    let h: f64 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--object-face-mm: '{h}' is not a number"))?;
     Ok((w, h))
 }
 
@@ -59,9 +67,19 @@ fn estimate_error_text(error: &EstimateError) -> String {
     }
 }
 
-fn estimate_file(text: &str, args: &Args, base: &EstimateOptions, forced: Option<Device>, policy: Option<&Policy>) -> Result<Value, String> {
+fn estimate_file(
+    text: &str,
+    args: &Args,
+    base: &EstimateOptions,
+    forced: Option<Device>,
+    policy: Option<&Policy>,
+) -> Result<Value, String> {
     let recording = parse_csv(text).map_err(|e| e.to_string())?;
-    let from_header = if recording.column.name() == "current_a" { Device::Robotiq2F85 } else { Device::Force };
+    let from_header = if recording.column.name() == "current_a" {
+        Device::Robotiq2F85
+    } else {
+        Device::Force
+    };
     let device = match forced {
         Some(d) if d.effort_column() != recording.column.name() => {
             return Err(format!(
@@ -74,7 +92,10 @@ fn estimate_file(text: &str, args: &Args, base: &EstimateOptions, forced: Option
         Some(d) => d,
         None => from_header,
     };
-    let opts = EstimateOptions { device, ..base.clone() };
+    let opts = EstimateOptions {
+        device,
+        ..base.clone()
+    };
     let e = estimate(&recording.samples, &opts).map_err(|e| estimate_error_text(&e))?;
     let mut out = Map::new();
     out.insert("device".into(), json!(device.name()));
@@ -92,7 +113,10 @@ fn estimate_file(text: &str, args: &Args, base: &EstimateOptions, forced: Option
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let forced = match &args.device {
-        Some(name) => Some(Device::from_name(name).ok_or_else(|| anyhow!("unknown device '{name}' (force, 2f85, rg6, ft300)"))?),
+        Some(name) => Some(
+            Device::from_name(name)
+                .ok_or_else(|| anyhow!("unknown device '{name}' (force, 2f85, rg6, ft300)"))?,
+        ),
         None => None,
     };
     let mut base = EstimateOptions::new(forced.unwrap_or(Device::Force));
@@ -117,11 +141,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     for file in &args.files {
         text.clear();
         let read = if file == "-" {
-            std::io::stdin().lock().read_to_string(&mut text).map(|_| ())
+            std::io::stdin()
+                .lock()
+                .read_to_string(&mut text)
+                .map(|_| ())
         } else {
-            std::fs::File::open(file).and_then(|mut f| f.read_to_string(&mut text)).map(|_| ())
+            std::fs::File::open(file)
+                .and_then(|mut f| f.read_to_string(&mut text))
+                .map(|_| ())
         };
-        let line = match read.map_err(|e| format!("cannot read: {e}")).and_then(|()| estimate_file(&text, args, &base, forced, policy.as_ref())) {
+        let line = match read
+            .map_err(|e| format!("cannot read: {e}"))
+            .and_then(|()| estimate_file(&text, args, &base, forced, policy.as_ref()))
+        {
             Ok(Value::Object(fields)) => {
                 let mut out = Map::new();
                 out.insert("file".into(), json!(file));
@@ -137,5 +169,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         writeln!(stdout, "{line}")?;
     }
     stdout.flush()?;
-    Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }

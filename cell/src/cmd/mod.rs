@@ -14,7 +14,13 @@ pub fn parse_list(text: &str) -> Result<Vec<f64>, String> {
             let part = part.trim();
             part.parse::<f64>()
                 .map_err(|_| format!("'{part}' is not a number"))
-                .and_then(|v| if v.is_finite() { Ok(v) } else { Err(format!("'{part}' is not finite")) })
+                .and_then(|v| {
+                    if v.is_finite() {
+                        Ok(v)
+                    } else {
+                        Err(format!("'{part}' is not finite"))
+                    }
+                })
         })
         .collect()
 }

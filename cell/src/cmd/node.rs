@@ -53,15 +53,30 @@ pub enum Command {
 
 pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Driver { common, config, materials, objects, count, seed, real_time } => {
+        Command::Driver {
+            common,
+            config,
+            materials,
+            objects,
+            count,
+            seed,
+            real_time,
+        } => {
             if let Some(pid) = common.parent_pid {
                 line::watch_parent(pid);
             }
-            let text = std::fs::read_to_string(config).with_context(|| format!("reading {config}"))?;
+            let text =
+                std::fs::read_to_string(config).with_context(|| format!("reading {config}"))?;
             let config = CellConfig::from_yaml_str(&text, config)?;
             let ipc = IpcConfig::new(&common.cell, arm_service_name(config.arm))?;
             let objects = load_objects(materials, objects.as_deref(), *count, *seed, None)?;
-            driver::run(driver::DriverSetup { ipc, config, objects, seed: *seed, real_time: *real_time })?;
+            driver::run(driver::DriverSetup {
+                ipc,
+                config,
+                objects,
+                seed: *seed,
+                real_time: *real_time,
+            })?;
         }
         Command::Estimator { common, arm } => {
             if let Some(pid) = common.parent_pid {

@@ -30,7 +30,12 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
         match Policy::from_yaml_str(&text) {
             Ok(policy) => {
                 let classes: Vec<&str> = policy.class_ids().collect();
-                println!("{file}: ok ({} classes: {}; reject bin {})", classes.len(), classes.join(", "), policy.reject_bin());
+                println!(
+                    "{file}: ok ({} classes: {}; reject bin {})",
+                    classes.len(),
+                    classes.join(", "),
+                    policy.reject_bin()
+                );
             }
             Err(errors) => {
                 ok = false;
@@ -40,5 +45,9 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

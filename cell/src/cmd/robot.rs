@@ -54,9 +54,16 @@ fn load(robot: &str) -> anyhow::Result<Arm> {
 
 pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Fk { robot, joints, deg, frame } => {
+        Command::Fk {
+            robot,
+            joints,
+            deg,
+            frame,
+        } => {
             let arm = load(robot)?;
-            let mut joints_rad = parse_list(joints).map_err(anyhow::Error::msg).context("--joints")?;
+            let mut joints_rad = parse_list(joints)
+                .map_err(anyhow::Error::msg)
+                .context("--joints")?;
             if *deg {
                 joints_rad.iter_mut().for_each(|q| *q = q.to_radians());
             }
@@ -74,10 +81,19 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
             println!("{out}");
             Ok(ExitCode::SUCCESS)
         }
-        Command::Ik { robot, position, quat, seed } => {
+        Command::Ik {
+            robot,
+            position,
+            quat,
+            seed,
+        } => {
             let arm = load(robot)?;
-            let p = parse_list(position).map_err(anyhow::Error::msg).context("--position")?;
-            let q = parse_list(quat).map_err(anyhow::Error::msg).context("--quat")?;
+            let p = parse_list(position)
+                .map_err(anyhow::Error::msg)
+                .context("--position")?;
+            let q = parse_list(quat)
+                .map_err(anyhow::Error::msg)
+                .context("--quat")?;
             let ([x, y, z], [w, qx, qy, qz]) = (p.as_slice(), q.as_slice()) else {
                 bail!("--position needs X,Y,Z and --quat W,X,Y,Z");
             };
@@ -90,7 +106,9 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
                 UnitQuaternion::from_quaternion(Quaternion::new(*w, *qx, *qy, *qz)),
             );
             let seed_rad = match seed {
-                Some(s) => parse_list(s).map_err(anyhow::Error::msg).context("--seed")?,
+                Some(s) => parse_list(s)
+                    .map_err(anyhow::Error::msg)
+                    .context("--seed")?,
                 None => arm.home_rad().to_vec(),
             };
             match arm.ik(&target, &seed_rad) {
@@ -103,7 +121,10 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
                     println!("{out}");
                     Ok(ExitCode::SUCCESS)
                 }
-                Err(KinematicsError::Unreachable { residual_m, residual_rad }) => {
+                Err(KinematicsError::Unreachable {
+                    residual_m,
+                    residual_rad,
+                }) => {
                     eprintln!(
                         "unreachable: no joints of {robot} within limits reach the pose \
                          (best residual {residual_m:.3e} m, {residual_rad:.3e} rad)"
@@ -121,9 +142,10 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
                 .map(|j| {
                     let (kind, lower, upper) = match j.limits {
                         JointLimits::Continuous => ("continuous", None, None),
-                        JointLimits::Bounded { lower_rad, upper_rad } => {
-                            ("revolute", Some(lower_rad), Some(upper_rad))
-                        }
+                        JointLimits::Bounded {
+                            lower_rad,
+                            upper_rad,
+                        } => ("revolute", Some(lower_rad), Some(upper_rad)),
                     };
                     json!({
                         "name": j.name, "type": kind, "lower_rad": lower, "upper_rad": upper,

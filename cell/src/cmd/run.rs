@@ -21,11 +21,11 @@ use skills::policy::Policy;
 use sortcell::config::CellConfig;
 use sortcell::ipc::{cleanup_stale, open_node, IpcConfig, NodeKind, Receiver, Sender};
 use sortcell::ipc::{CommandKind, SkillCommand};
+use sortcell::line::arm_service_name;
 use sortcell::line::cell::{run_loop, FaultPlan, Inputs, IpcCell, PolicyParser};
 use sortcell::line::objects::{resolve, ObjectEntry};
 use sortcell::line::summary::Summary;
 use sortcell::line::supervisor::Supervisor;
-use sortcell::line::arm_service_name;
 use sortcell::orchestrator::journal::read_outcomes;
 use sortcell::orchestrator::{Journal, MachineConfig, Orchestrator, PhaseTimeouts, PolicyWatcher};
 use sortcell::plot;
@@ -84,8 +84,10 @@ pub fn load_objects(
     seed: u64,
     classes: Option<&[String]>,
 ) -> anyhow::Result<Vec<Material>> {
-    let text = std::fs::read_to_string(materials).with_context(|| format!("reading {materials}"))?;
-    let library = MaterialLibrary::from_yaml_str(&text).map_err(|e| anyhow::anyhow!("{materials}: {e}"))?;
+    let text =
+        std::fs::read_to_string(materials).with_context(|| format!("reading {materials}"))?;
+    let library =
+        MaterialLibrary::from_yaml_str(&text).map_err(|e| anyhow::anyhow!("{materials}: {e}"))?;
     match objects_file {
         Some(file) => {
             let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
@@ -95,7 +97,11 @@ pub fn load_objects(
             let classes = match classes {
                 Some(c) => c,
                 None => {
-                    any_class = list.objects.iter().filter_map(|o| o.expect.as_ref().map(|e| e.value.clone())).collect();
+                    any_class = list
+                        .objects
+                        .iter()
+                        .filter_map(|o| o.expect.as_ref().map(|e| e.value.clone()))
+                        .collect();
                     &any_class
                 }
             };
@@ -105,7 +111,10 @@ pub fn load_objects(
             let conveyor = Conveyor::waste_sorting(&library, count, seed)?;
             conveyor
                 .map(|a| {
-                    library.get(&a.material).cloned().ok_or_else(|| anyhow::anyhow!("material {} vanished", a.material))
+                    library
+                        .get(&a.material)
+                        .cloned()
+                        .ok_or_else(|| anyhow::anyhow!("material {} vanished", a.material))
                 })
                 .collect()
         }
@@ -120,9 +129,12 @@ pub fn policy_parser(path: &str) -> PolicyParser {
 
 fn set_aside(journal: &Path) -> anyhow::Result<()> {
     if journal.exists() {
-        let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
         let aside = journal.with_extension(format!("{stamp}.jsonl"));
-        std::fs::rename(journal, &aside).with_context(|| format!("setting {} aside", journal.display()))?;
+        std::fs::rename(journal, &aside)
+            .with_context(|| format!("setting {} aside", journal.display()))?;
         eprintln!("previous journal kept as {}", aside.display());
     }
     Ok(())
@@ -141,10 +153,17 @@ pub struct RunPlan {
 
 impl RunPlan {
     pub fn from_args(args: &Args) -> anyhow::Result<RunPlan> {
-        let text = std::fs::read_to_string(&args.config).with_context(|| format!("reading {}", args.config))?;
+        let text = std::fs::read_to_string(&args.config)
+            .with_context(|| format!("reading {}", args.config))?;
         let config = CellConfig::from_yaml_str(&text, &args.config)?;
         let policy_path = args.policy.clone().unwrap_or_else(|| config.policy.clone());
-        Ok(RunPlan { args: args.clone(), faults: FaultPlan::new(), policy_path, config, config_path: args.config.clone() })
+        Ok(RunPlan {
+            args: args.clone(),
+            faults: FaultPlan::new(),
+            policy_path,
+            config,
+            config_path: args.config.clone(),
+        })
     }
 }
 
@@ -165,23 +184,42 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     let ipc = IpcConfig::new(&cell_name, arm_service_name(config.arm))?;
     let out_dir = PathBuf::from(args.out.clone().unwrap_or_else(|| config.out_dir.clone()));
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
-    let journal_path = PathBuf::from(args.journal.clone().unwrap_or_else(|| config.journal.clone()));
+    let journal_path = PathBuf::from(
+        args.journal
+            .clone()
+            .unwrap_or_else(|| config.journal.clone()),
+    );
     if let Some(parent) = journal_path.parent() {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
     }
     if args.fresh {
         set_aside(&journal_path)?;
     }
     let watcher = PolicyWatcher::open(&plan.policy_path, policy_parser(&plan.policy_path))?;
-    let classes: Vec<String> =
-        watcher.policy().class_ids().map(str::to_string).chain(["unknown".to_string()]).collect();
+    let classes: Vec<String> = watcher
+        .policy()
+        .class_ids()
+        .map(str::to_string)
+        .chain(["unknown".to_string()])
+        .collect();
     for bin in watcher.policy().bins() {
         if !config.base_from_bins.contains_key(bin) {
-            bail!("{}: the policy's bin '{bin}' has no pose in {}", plan.policy_path, plan.config_path);
+            bail!(
+                "{}: the policy's bin '{bin}' has no pose in {}",
+                plan.policy_path,
+                plan.config_path
+            );
         }
     }
     // Validate the objects here, so a bad list fails before any process starts.
-    load_objects(&args.materials, args.objects.as_deref(), args.count, args.seed, Some(&classes))?;
+    load_objects(
+        &args.materials,
+        args.objects.as_deref(),
+        args.count,
+        args.seed,
+        Some(&classes),
+    )?;
     let journal = Journal::open(&journal_path)?;
 
     let removed = cleanup_stale(&ipc)?;
@@ -197,11 +235,16 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     };
     let commands = Sender::<SkillCommand>::open(&node, &ipc)?;
     let mut driver_args = vec![
-        "--cell".to_string(), cell_name.clone(),
-        "--config".to_string(), plan.config_path.clone(),
-        "--materials".to_string(), args.materials.clone(),
-        "--count".to_string(), args.count.to_string(),
-        "--seed".to_string(), args.seed.to_string(),
+        "--cell".to_string(),
+        cell_name.clone(),
+        "--config".to_string(),
+        plan.config_path.clone(),
+        "--materials".to_string(),
+        args.materials.clone(),
+        "--count".to_string(),
+        args.count.to_string(),
+        "--seed".to_string(),
+        args.seed.to_string(),
     ];
     if let Some(objects) = &args.objects {
         driver_args.extend(["--objects".to_string(), objects.clone()]);
@@ -209,12 +252,19 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     if args.real_time {
         driver_args.push("--real-time".to_string());
     }
-    let estimator_args =
-        vec!["--cell".to_string(), cell_name.clone(), "--arm".to_string(), ipc.arm.clone()];
+    let estimator_args = vec![
+        "--cell".to_string(),
+        cell_name.clone(),
+        "--arm".to_string(),
+        ipc.arm.clone(),
+    ];
     let t = config.timeouts;
     let mut supervisor = Supervisor::start(
         &ipc,
-        vec![(NodeKind::Driver, driver_args), (NodeKind::Estimator, estimator_args)],
+        vec![
+            (NodeKind::Driver, driver_args),
+            (NodeKind::Estimator, estimator_args),
+        ],
         &inputs.heartbeats,
         Duration::from_secs_f64(t.node_start_s),
     )?;
@@ -248,11 +298,22 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !args.json;
     let mut progress = |done: u64, correct: u64, state: &str| {
         if live {
-            let accuracy = if done > 0 { 100.0 * correct as f64 / done as f64 } else { 100.0 };
+            let accuracy = if done > 0 {
+                100.0 * correct as f64 / done as f64
+            } else {
+                100.0
+            };
             eprint!("\r{done:>6} objects  {state:<28} accuracy so far {accuracy:5.1} %   ");
         }
     };
-    let result = run_loop(&mut machine, &mut cell, &inputs, &mut supervisor, &interrupts, &mut progress);
+    let result = run_loop(
+        &mut machine,
+        &mut cell,
+        &inputs,
+        &mut supervisor,
+        &interrupts,
+        &mut progress,
+    );
     if live {
         eprintln!();
     }
@@ -270,8 +331,15 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     let outcomes = read_outcomes(&journal_path)?;
     let summary = Summary::from_outcomes(&outcomes, started.elapsed().as_secs_f64());
     write_plots(&out_dir, &curves, &outcomes, &policy)?;
-    std::fs::write(out_dir.join("summary.json"), summary.to_json(&outcomes).to_string())?;
-    Ok(RunReport { summary, outcomes, out_dir })
+    std::fs::write(
+        out_dir.join("summary.json"),
+        summary.to_json(&outcomes).to_string(),
+    )?;
+    Ok(RunReport {
+        summary,
+        outcomes,
+        out_dir,
+    })
 }
 
 fn write_plots(
@@ -280,7 +348,10 @@ fn write_plots(
     outcomes: &[sortcell::orchestrator::Outcome],
     policy: &Policy,
 ) -> anyhow::Result<()> {
-    std::fs::write(out_dir.join("stress_strain.svg"), plot::stress_strain_svg(curves))?;
+    std::fs::write(
+        out_dir.join("stress_strain.svg"),
+        plot::stress_strain_svg(curves),
+    )?;
     let points: Vec<plot::KEtaPoint> = outcomes
         .iter()
         .filter_map(|o| {
@@ -306,10 +377,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
 }
 
 /// Prints the summary (table or JSON, with `extra` keys merged into the JSON).
-pub fn print_report(report: &RunReport, json: bool, extra: Option<serde_json::Value>) -> anyhow::Result<()> {
+pub fn print_report(
+    report: &RunReport,
+    json: bool,
+    extra: Option<serde_json::Value>,
+) -> anyhow::Result<()> {
     if json {
         let mut value = report.summary.to_json(&report.outcomes);
-        if let (Some(serde_json::Value::Object(extra)), serde_json::Value::Object(map)) = (extra, &mut value) {
+        if let (Some(serde_json::Value::Object(extra)), serde_json::Value::Object(map)) =
+            (extra, &mut value)
+        {
             map.extend(extra);
         }
         println!("{value}");

@@ -30,14 +30,28 @@ pub enum Command {
 }
 
 pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
-    let Command::Squeeze { material, device, speed_mm_s, seed, materials } = command;
+    let Command::Squeeze {
+        material,
+        device,
+        speed_mm_s,
+        seed,
+        materials,
+    } = command;
     let device = Device::from_name(device)
         .ok_or_else(|| anyhow!("unknown device '{device}' (force, 2f85, rg6, ft300)"))?;
-    let text = std::fs::read_to_string(materials).with_context(|| format!("reading {materials}"))?;
+    let text =
+        std::fs::read_to_string(materials).with_context(|| format!("reading {materials}"))?;
     let library = MaterialLibrary::from_yaml_str(&text).map_err(|e| anyhow!("{materials}: {e}"))?;
     let m = library.get(material).ok_or_else(|| {
-        let names: Vec<&str> = library.materials().iter().map(|m| m.name.as_str()).collect();
-        anyhow!("unknown material '{material}' (known: {})", names.join(", "))
+        let names: Vec<&str> = library
+            .materials()
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
+        anyhow!(
+            "unknown material '{material}' (known: {})",
+            names.join(", ")
+        )
     })?;
     let speed = speed_mm_s.unwrap_or(match device {
         Device::RobotiqFt300 => robots::device::robotiq_ft300::PRESS_SPEED_MM_S,

@@ -188,7 +188,12 @@ impl IpcCell {
         self.seq += 1;
         let mut command = SkillCommand::new(self.seq, object_id, kind);
         build(&mut command);
-        self.in_flight = Some(InFlight { seq: self.seq, kind, object_id, attempt: command.attempt });
+        self.in_flight = Some(InFlight {
+            seq: self.seq,
+            kind,
+            object_id,
+            attempt: command.attempt,
+        });
         if let Err(e) = self.commands.send(command) {
             tracing::error!(error = %e, "sending a command to the driver");
             self.send_error = Some(e.to_string());
@@ -281,7 +286,8 @@ impl IpcCell {
     }
 
     fn time_to_deadline(&self, now: Instant) -> Option<Duration> {
-        self.deadline.map(|(at, _)| at.saturating_duration_since(now))
+        self.deadline
+            .map(|(at, _)| at.saturating_duration_since(now))
     }
 }
 
@@ -314,8 +320,11 @@ impl CellContext for IpcCell {
     fn squeeze(&mut self, arrival: &Arrival, attempt: u32) {
         self.squeeze_wait = SqueezeWait::default();
         let params = self.squeeze;
-        let faults: Vec<Fault> =
-            if attempt == 1 { self.faults_of(arrival.object_id).to_vec() } else { Vec::new() };
+        let faults: Vec<Fault> = if attempt == 1 {
+            self.faults_of(arrival.object_id).to_vec()
+        } else {
+            Vec::new()
+        };
         let mut flags = 0;
         let mut param = f64::NAN;
         for fault in &faults {
@@ -348,12 +357,17 @@ impl CellContext for IpcCell {
 
     fn classify(&mut self, estimate: &Estimate) -> Classification {
         let c = self.policy.policy().classify(estimate);
-        Classification { class: c.class, bin: c.bin }
+        Classification {
+            class: c.class,
+            bin: c.bin,
+        }
     }
 
     fn place(&mut self, arrival: &Arrival, bin: &str) {
         let bin = bin.to_string();
-        self.send(arrival.object_id, CommandKind::Place, |c| *c = c.with_bin(&bin));
+        self.send(arrival.object_id, CommandKind::Place, |c| {
+            *c = c.with_bin(&bin)
+        });
     }
 
     fn halt(&mut self) {
@@ -363,7 +377,10 @@ impl CellContext for IpcCell {
 
     fn record(&mut self, outcome: &Outcome) -> Result<(), String> {
         self.journal.append(outcome).map_err(|e| e.to_string())?;
-        self.curves.file(outcome.object_id, outcome.class.as_deref().unwrap_or("unknown"));
+        self.curves.file(
+            outcome.object_id,
+            outcome.class.as_deref().unwrap_or("unknown"),
+        );
         self.done += 1;
         if outcome.class.is_some() && outcome.class == outcome.expected {
             self.correct += 1;
@@ -424,7 +441,9 @@ pub fn run_loop(
             }
         }
         let now = Instant::now();
-        let wait = cell.time_to_deadline(now).map_or(SUPERVISION_TICK, |d| d.min(SUPERVISION_TICK));
+        let wait = cell
+            .time_to_deadline(now)
+            .map_or(SUPERVISION_TICK, |d| d.min(SUPERVISION_TICK));
         wait_any(&[&inputs.results, &inputs.estimates, &inputs.samples], wait)?;
         while let Some(sample) = inputs.samples.try_recv()? {
             cell.curves.push(&sample);
@@ -447,7 +466,9 @@ pub fn run_loop(
         if let Some(error) = cell.send_error.take() {
             tracing::error!(%error, "the driver cannot be reached");
         }
-        let restarted = supervisor.check(&inputs.heartbeats).context("supervising the nodes")?;
+        let restarted = supervisor
+            .check(&inputs.heartbeats)
+            .context("supervising the nodes")?;
         for kind in restarted {
             tracing::warn!(node = kind.name(), "node restarted");
         }
@@ -466,7 +487,10 @@ pub fn run_loop(
 
 /// Sends SIGKILL to a process (fault injection only).
 fn kill_process(pid: u32) {
-    let status = std::process::Command::new("kill").arg("-KILL").arg(pid.to_string()).status();
+    let status = std::process::Command::new("kill")
+        .arg("-KILL")
+        .arg(pid.to_string())
+        .status();
     if let Err(e) = status {
         tracing::error!(error = %e, pid, "kill -KILL failed");
     }

@@ -50,7 +50,11 @@ impl CurveRecorder {
                 });
             }
             Some(SampleKind::Sample) => {
-                if let Some(s) = self.current.as_mut().filter(|s| s.object_id == sample.object_id) {
+                if let Some(s) = self
+                    .current
+                    .as_mut()
+                    .filter(|s| s.object_id == sample.object_id)
+                {
                     let strain = (s.thickness_mm - sample.width_mm) / s.thickness_mm;
                     let force_n = s.device.effort_to_force_n(sample.effort);
                     if strain.is_finite() && force_n.is_finite() && strain >= 0.0 {
@@ -93,18 +97,39 @@ mod tests {
 
     use super::*;
 
-    const START: RawSample = RawSample { time_s: 0.0, width_mm: 55.0, effort: 0.0 };
+    const START: RawSample = RawSample {
+        time_s: 0.0,
+        width_mm: 55.0,
+        effort: 0.0,
+    };
 
     #[test]
     fn squeezes_become_bounded_curves_per_class() {
         let mut recorder = CurveRecorder::default();
         for object_id in 0..(MAX_CURVES_PER_CLASS as u64 + 5) {
-            recorder.push(&GripperSample::begin(object_id, 1, Device::Force, START, Some(50.0), 1000.0));
+            recorder.push(&GripperSample::begin(
+                object_id,
+                1,
+                Device::Force,
+                START,
+                Some(50.0),
+                1000.0,
+            ));
             for i in 0..1000 {
-                let raw = RawSample { time_s: i as f64, width_mm: 50.0 - i as f64 * 0.02, effort: i as f64 * 0.01 };
+                let raw = RawSample {
+                    time_s: i as f64,
+                    width_mm: 50.0 - i as f64 * 0.02,
+                    effort: i as f64 * 0.01,
+                };
                 recorder.push(&GripperSample::sample(object_id, 1, Device::Force, raw));
             }
-            recorder.push(&GripperSample::finish(object_id, 1, Device::Force, 1000.0, false));
+            recorder.push(&GripperSample::finish(
+                object_id,
+                1,
+                Device::Force,
+                1000.0,
+                false,
+            ));
             recorder.file(object_id, "paper");
         }
         let curves = recorder.curves();
@@ -118,7 +143,14 @@ mod tests {
     #[test]
     fn a_squeeze_of_another_object_is_not_filed() {
         let mut recorder = CurveRecorder::default();
-        recorder.push(&GripperSample::begin(1, 1, Device::Force, START, Some(50.0), 1000.0));
+        recorder.push(&GripperSample::begin(
+            1,
+            1,
+            Device::Force,
+            START,
+            Some(50.0),
+            1000.0,
+        ));
         recorder.file(2, "paper");
         assert!(recorder.curves().is_empty());
     }

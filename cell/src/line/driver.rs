@@ -95,7 +95,10 @@ impl World {
     }
 
     fn move_to(&mut self, base_from_tcp: &Isometry3<f64>) -> Result<f64, String> {
-        let report = self.arm.move_to_pose(base_from_tcp).map_err(|e| e.to_string())?;
+        let report = self
+            .arm
+            .move_to_pose(base_from_tcp)
+            .map_err(|e| e.to_string())?;
         let duration_s = report.duration_s();
         self.clock.advance(duration_s);
         Ok(duration_s)
@@ -103,7 +106,9 @@ impl World {
 
     fn jaws_to(&mut self, width_mm: f64) -> Result<f64, String> {
         let travel_mm = (self.gripper.width_mm() - width_mm).abs();
-        self.gripper.move_to_width(width_mm).map_err(|e| e.to_string())?;
+        self.gripper
+            .move_to_width(width_mm)
+            .map_err(|e| e.to_string())?;
         let duration_s = travel_mm / JAW_TRAVEL_MM_S;
         self.clock.advance(duration_s);
         Ok(duration_s)
@@ -111,7 +116,8 @@ impl World {
 
     fn pick_pose(&self, arrival: &Arrival) -> Isometry3<f64> {
         let mut pose = self.config.base_from_pick;
-        pose.translation.vector += Vector3::new(arrival.grasp_offset_m.x, arrival.grasp_offset_m.y, 0.0);
+        pose.translation.vector +=
+            Vector3::new(arrival.grasp_offset_m.x, arrival.grasp_offset_m.y, 0.0);
         pose
     }
 }
@@ -142,8 +148,13 @@ pub fn run(setup: DriverSetup) -> anyhow::Result<()> {
             std::process::exit(3);
         }
         if command.faults & fault::STALL != 0 && command.fault_param.is_finite() {
-            tracing::warn!(seconds = command.fault_param, "fault injection: driver stalls");
-            std::thread::sleep(Duration::from_secs_f64(command.fault_param.clamp(0.0, 60.0)));
+            tracing::warn!(
+                seconds = command.fault_param,
+                "fault injection: driver stalls"
+            );
+            std::thread::sleep(Duration::from_secs_f64(
+                command.fault_param.clamp(0.0, 60.0),
+            ));
         }
         let Some(kind) = command.kind() else {
             results.send(SkillResult::failed(&command, "unknown command kind"))?;
@@ -186,8 +197,10 @@ fn next_object(world: &mut World, command: &SkillCommand) -> SkillResult {
             SkillResult::for_command(command, ResultStatus::NoMoreObjects)
         }
         Some(arrival) => {
-            let mut r = ok_after(command, 0.0)
-                .with_truth(&arrival.material, arrival.truth_class.as_deref().unwrap_or(""));
+            let mut r = ok_after(command, 0.0).with_truth(
+                &arrival.material,
+                arrival.truth_class.as_deref().unwrap_or(""),
+            );
             r.thickness_mm = arrival.thickness_mm;
             if let Some((w, h)) = arrival.face_mm {
                 r.face_w_mm = w;
@@ -202,7 +215,10 @@ fn next_object(world: &mut World, command: &SkillCommand) -> SkillResult {
 fn current<'a>(world: &'a World, command: &SkillCommand) -> Result<&'a Arrival, String> {
     match &world.current {
         Some(a) if a.id == command.object_id => Ok(a),
-        _ => Err(format!("object {} is not at the pick pose", command.object_id)),
+        _ => Err(format!(
+            "object {} is not at the pick pose",
+            command.object_id
+        )),
     }
 }
 
@@ -266,9 +282,23 @@ fn squeeze(
         thickness_mm: Some(arrival.thickness_mm),
     };
     let (id, attempt) = (command.object_id, command.attempt);
-    let start = RawSample { time_s: 0.0, width_mm: world.gripper.width_mm(), effort: f64::NAN };
-    samples.send(GripperSample::begin(id, attempt, device, start, Some(arrival.thickness_mm), area_mm2))?;
-    let mut corrupt = Corruption::new(command, world.seed ^ id.rotate_left(17) ^ u64::from(attempt));
+    let start = RawSample {
+        time_s: 0.0,
+        width_mm: world.gripper.width_mm(),
+        effort: f64::NAN,
+    };
+    samples.send(GripperSample::begin(
+        id,
+        attempt,
+        device,
+        start,
+        Some(arrival.thickness_mm),
+        area_mm2,
+    ))?;
+    let mut corrupt = Corruption::new(
+        command,
+        world.seed ^ id.rotate_left(17) ^ u64::from(attempt),
+    );
     let mut send_error = None;
     let mut sent = 0u32;
     let report = world.gripper.squeeze(&squeeze, &mut |raw: RawSample| {
@@ -294,7 +324,13 @@ fn squeeze(
     };
     world.clock.advance(report.duration_s);
     if command.faults & fault::STREAM_STOPS == 0 {
-        samples.send(GripperSample::finish(id, attempt, device, report.duration_s, false))?;
+        samples.send(GripperSample::finish(
+            id,
+            attempt,
+            device,
+            report.duration_s,
+            false,
+        ))?;
     }
     let mut r = ok_after(command, report.duration_s);
     r.samples = sent;

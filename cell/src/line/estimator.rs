@@ -35,7 +35,12 @@ struct Squeeze {
 }
 
 /// The estimator message of a finished estimate.
-pub fn estimate_msg(object_id: u64, attempt: u32, is_final: bool, e: &MaterialEstimate) -> EstimateMsg {
+pub fn estimate_msg(
+    object_id: u64,
+    attempt: u32,
+    is_final: bool,
+    e: &MaterialEstimate,
+) -> EstimateMsg {
     let mut msg = EstimateMsg::absent(object_id, attempt, is_final);
     msg.samples = u32::try_from(e.samples).unwrap_or(u32::MAX);
     msg.contact_width_mm = e.contact_width_mm;
@@ -44,7 +49,11 @@ pub fn estimate_msg(object_id: u64, attempt: u32, is_final: bool, e: &MaterialEs
     msg.max_strain = e.max_strain;
     msg.max_force_n = e.max_force_n;
     msg.linear_modulus_pa = e.linear_modulus_pa.unwrap_or(f64::NAN);
-    for (slot, (local, strain)) in msg.moduli_pa.iter_mut().zip(e.moduli.iter().zip(MODULI_STRAINS)) {
+    for (slot, (local, strain)) in msg
+        .moduli_pa
+        .iter_mut()
+        .zip(e.moduli.iter().zip(MODULI_STRAINS))
+    {
         debug_assert!((local.strain - strain).abs() < 1e-12);
         *slot = local.fit.map_or(f64::NAN, |f| f.modulus_pa);
     }
@@ -67,7 +76,10 @@ fn options(begin: &GripperSample) -> Option<EstimateOptions> {
     let device: Device = begin.device()?;
     let mut opts = EstimateOptions::new(device);
     opts.thickness_mm = begin.thickness_mm.is_finite().then_some(begin.thickness_mm);
-    opts.contact_area_mm2 = begin.contact_area_mm2.is_finite().then_some(begin.contact_area_mm2);
+    opts.contact_area_mm2 = begin
+        .contact_area_mm2
+        .is_finite()
+        .then_some(begin.contact_area_mm2);
     Some(opts)
 }
 
@@ -111,18 +123,30 @@ pub fn run(ipc: &IpcConfig) -> anyhow::Result<()> {
                             error: None,
                         }),
                         Err(e) => {
-                            estimates.send(EstimateMsg::rejected(sample.object_id, sample.attempt, 0, &e.to_string()))?;
+                            estimates.send(EstimateMsg::rejected(
+                                sample.object_id,
+                                sample.attempt,
+                                0,
+                                &e.to_string(),
+                            ))?;
                             None
                         }
                     },
                     None => {
-                        estimates.send(EstimateMsg::rejected(sample.object_id, sample.attempt, 0, "unknown device code"))?;
+                        estimates.send(EstimateMsg::rejected(
+                            sample.object_id,
+                            sample.attempt,
+                            0,
+                            "unknown device code",
+                        ))?;
                         None
                     }
                 };
             }
             Some(SampleKind::Sample) => {
-                let Some(squeeze) = current.as_mut() else { continue };
+                let Some(squeeze) = current.as_mut() else {
+                    continue;
+                };
                 if sample.object_id != squeeze.object_id || sample.attempt != squeeze.attempt {
                     continue;
                 }
@@ -132,7 +156,8 @@ pub fn run(ipc: &IpcConfig) -> anyhow::Result<()> {
                         squeeze.error = Some(e.to_string());
                     } else if squeeze.samples % RUNNING_EVERY == 0 {
                         let running = squeeze.estimator.running();
-                        let mut msg = EstimateMsg::absent(squeeze.object_id, squeeze.attempt, false);
+                        let mut msg =
+                            EstimateMsg::absent(squeeze.object_id, squeeze.attempt, false);
                         msg.samples = u32::try_from(squeeze.samples).unwrap_or(u32::MAX);
                         msg.max_strain = running.max_strain.unwrap_or(f64::NAN);
                         msg.max_force_n = running.max_force_n.unwrap_or(f64::NAN);
@@ -142,7 +167,9 @@ pub fn run(ipc: &IpcConfig) -> anyhow::Result<()> {
                 }
             }
             Some(SampleKind::End) | Some(SampleKind::Abort) => {
-                let Some(squeeze) = current.take() else { continue };
+                let Some(squeeze) = current.take() else {
+                    continue;
+                };
                 if sample.object_id != squeeze.object_id || sample.attempt != squeeze.attempt {
                     continue;
                 }

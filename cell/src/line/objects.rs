@@ -84,7 +84,11 @@ pub fn resolve(
             if !classes.iter().any(|c| c == &expect.value) {
                 return Err(at(
                     &expect.referenced,
-                    format!("unknown class '{}' (known: {})", expect.value, classes.join(", ")),
+                    format!(
+                        "unknown class '{}' (known: {})",
+                        expect.value,
+                        classes.join(", ")
+                    ),
                 ));
             }
             material.class = Some(expect.value.clone());
@@ -108,7 +112,9 @@ mod tests {
     const LIBRARY: &str = include_str!("../../../config/materials.yaml");
 
     fn classes() -> Vec<String> {
-        ["paper", "plastic", "metal", "too_stiff", "unknown"].map(String::from).to_vec()
+        ["paper", "plastic", "metal", "too_stiff", "unknown"]
+            .map(String::from)
+            .to_vec()
     }
 
     #[test]

@@ -49,13 +49,17 @@ impl Summary {
         let class_of = |o: &Outcome| o.class.clone().unwrap_or_else(|| UNCLASSIFIED.to_string());
         for o in outcomes {
             *s.per_class.entry(class_of(o)).or_default() += 1;
-            *s.per_bin.entry(o.bin.clone().unwrap_or_else(|| UNCLASSIFIED.to_string())).or_default() += 1;
+            *s.per_bin
+                .entry(o.bin.clone().unwrap_or_else(|| UNCLASSIFIED.to_string()))
+                .or_default() += 1;
             if let Some(expected) = &o.expected {
                 s.with_truth += 1;
                 if o.class.as_ref() == Some(expected) {
                     s.correct += 1;
                 }
-                *s.confusion.entry((expected.clone(), class_of(o))).or_default() += 1;
+                *s.confusion
+                    .entry((expected.clone(), class_of(o)))
+                    .or_default() += 1;
             }
             let t = &o.timings;
             for (name, v) in [
@@ -111,10 +115,12 @@ impl Summary {
             })
             .collect();
         let confusion: BTreeMap<String, BTreeMap<String, usize>> =
-            self.confusion.iter().fold(BTreeMap::new(), |mut m, ((exp, got), n)| {
-                m.entry(exp.clone()).or_default().insert(got.clone(), *n);
-                m
-            });
+            self.confusion
+                .iter()
+                .fold(BTreeMap::new(), |mut m, ((exp, got), n)| {
+                    m.entry(exp.clone()).or_default().insert(got.clone(), *n);
+                    m
+                });
         json!({
             "objects": self.objects,
             "correct": self.correct,
@@ -135,13 +141,24 @@ impl Summary {
     pub fn table(&self) -> String {
         use std::fmt::Write;
         let mut out = String::new();
-        let _ = writeln!(out, "objects: {}   correct: {}/{}   accuracy: {:.1} %", self.objects, self.correct, self.with_truth, 100.0 * self.accuracy());
+        let _ = writeln!(
+            out,
+            "objects: {}   correct: {}/{}   accuracy: {:.1} %",
+            self.objects,
+            self.correct,
+            self.with_truth,
+            100.0 * self.accuracy()
+        );
         let _ = writeln!(out, "\nper class:           per bin:");
         let classes: Vec<_> = self.per_class.iter().collect();
         let bins: Vec<_> = self.per_bin.iter().collect();
         for i in 0..classes.len().max(bins.len()) {
-            let c = classes.get(i).map_or(String::new(), |(k, v)| format!("{k:<12} {v:>5}"));
-            let b = bins.get(i).map_or(String::new(), |(k, v)| format!("{k:<12} {v:>5}"));
+            let c = classes
+                .get(i)
+                .map_or(String::new(), |(k, v)| format!("{k:<12} {v:>5}"));
+            let b = bins
+                .get(i)
+                .map_or(String::new(), |(k, v)| format!("{k:<12} {v:>5}"));
             let _ = writeln!(out, "  {c:<18}   {b}");
         }
         let expected: Vec<&String> = {
@@ -153,7 +170,11 @@ impl Summary {
         columns.sort();
         columns.dedup();
         if !expected.is_empty() {
-            let _ = write!(out, "\nconfusion (rows: expected, columns: class)\n  {:<12}", "");
+            let _ = write!(
+                out,
+                "\nconfusion (rows: expected, columns: class)\n  {:<12}",
+                ""
+            );
             for c in &columns {
                 let _ = write!(out, " {c:>10}");
             }
@@ -161,13 +182,21 @@ impl Summary {
             for e in expected {
                 let _ = write!(out, "  {e:<12}");
                 for c in &columns {
-                    let n = self.confusion.get(&((*e).clone(), (*c).clone())).copied().unwrap_or(0);
+                    let n = self
+                        .confusion
+                        .get(&((*e).clone(), (*c).clone()))
+                        .copied()
+                        .unwrap_or(0);
                     let _ = write!(out, " {n:>10}");
                 }
                 let _ = writeln!(out);
             }
         }
-        let _ = writeln!(out, "\nmean cycle time: {:.1} s (simulated) per object", self.cycle_time_s_mean);
+        let _ = writeln!(
+            out,
+            "\nmean cycle time: {:.1} s (simulated) per object",
+            self.cycle_time_s_mean
+        );
         for (phase, v) in &self.phase_s_mean {
             let _ = writeln!(out, "  {phase:<10} {v:>8.2} s");
         }
@@ -199,7 +228,14 @@ mod tests {
             squeeze_attempts: 1,
             place_attempts: 1,
             estimate: Some(Estimate::default()),
-            timings: PhaseTimings { approach_s: 1.0, grasp_s: 1.0, squeeze_s: 10.0, classify_s: 0.0, place_s: 2.0, cycle_s: 14.0 },
+            timings: PhaseTimings {
+                approach_s: 1.0,
+                grasp_s: 1.0,
+                squeeze_s: 10.0,
+                classify_s: 0.0,
+                place_s: 2.0,
+                cycle_s: 14.0,
+            },
             arrived_sim_s: id as f64 * 14.0,
             wall_clock_unix_s: 0.0,
         }
@@ -207,12 +243,20 @@ mod tests {
 
     #[test]
     fn accuracy_confusion_and_rates() {
-        let outcomes = vec![outcome(0, "paper", "paper"), outcome(1, "metal", "metal"), outcome(2, "paper", "plastic"), outcome(3, "metal", "metal")];
+        let outcomes = vec![
+            outcome(0, "paper", "paper"),
+            outcome(1, "metal", "metal"),
+            outcome(2, "paper", "plastic"),
+            outcome(3, "metal", "metal"),
+        ];
         let s = Summary::from_outcomes(&outcomes, 1.5);
         assert_eq!(s.objects, 4);
         assert_eq!(s.correct, 3);
         assert!((s.accuracy() - 0.75).abs() < 1e-12);
-        assert_eq!(s.confusion[&("paper".to_string(), "plastic".to_string())], 1);
+        assert_eq!(
+            s.confusion[&("paper".to_string(), "plastic".to_string())],
+            1
+        );
         assert_eq!(s.per_class["metal"], 2);
         assert!((s.cycle_time_s_mean - 14.0).abs() < 1e-12);
         assert!((s.sim_time_s - 56.0).abs() < 1e-12);

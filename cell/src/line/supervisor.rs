@@ -44,11 +44,20 @@ impl Supervisor {
         start_timeout: Duration,
     ) -> anyhow::Result<Supervisor> {
         let exe = std::env::current_exe().context("locating the sortcell executable")?;
-        let mut supervisor =
-            Supervisor { exe, ipc: ipc.clone(), start_timeout, nodes: Vec::new() };
+        let mut supervisor = Supervisor {
+            exe,
+            ipc: ipc.clone(),
+            start_timeout,
+            nodes: Vec::new(),
+        };
         for (kind, args) in nodes {
             let child = supervisor.spawn(kind, &args)?;
-            supervisor.nodes.push(NodeProcess { kind, args, child, restarts: 0 });
+            supervisor.nodes.push(NodeProcess {
+                kind,
+                args,
+                child,
+                restarts: 0,
+            });
         }
         for index in 0..supervisor.nodes.len() {
             supervisor.await_ready(index, heartbeats)?;
@@ -65,15 +74,19 @@ impl Supervisor {
             .arg("--parent-pid")
             .arg(std::process::id().to_string())
             .stdin(Stdio::null());
-        let child = command
-            .spawn()
-            .with_context(|| format!("starting the {} node ({})", kind.name(), self.exe.display()))?;
+        let child = command.spawn().with_context(|| {
+            format!("starting the {} node ({})", kind.name(), self.exe.display())
+        })?;
         tracing::info!(node = kind.name(), pid = child.id(), "node started");
         Ok(child)
     }
 
     /// Waits for the heartbeat of node `index`'s current process.
-    fn await_ready(&mut self, index: usize, heartbeats: &Receiver<Heartbeat>) -> anyhow::Result<()> {
+    fn await_ready(
+        &mut self,
+        index: usize,
+        heartbeats: &Receiver<Heartbeat>,
+    ) -> anyhow::Result<()> {
         let deadline = Instant::now() + self.start_timeout;
         let node = &mut self.nodes[index];
         let pid = node.child.id();
@@ -87,7 +100,10 @@ impl Supervisor {
                 );
             }
             if let Some(status) = node.child.try_wait()? {
-                bail!("the {} node exited while starting: {status}", node.kind.name());
+                bail!(
+                    "the {} node exited while starting: {status}",
+                    node.kind.name()
+                );
             }
             let wait = (deadline - now).min(Duration::from_millis(100));
             if let Some(beat) = heartbeats.recv_timeout(wait)? {
@@ -108,10 +124,18 @@ impl Supervisor {
             let kind = self.nodes[index].kind;
             tracing::warn!(node = kind.name(), %status, "node died");
             if self.nodes[index].restarts >= MAX_RESTARTS {
-                bail!("the {} node died {} times: giving up", kind.name(), MAX_RESTARTS + 1);
+                bail!(
+                    "the {} node died {} times: giving up",
+                    kind.name(),
+                    MAX_RESTARTS + 1
+                );
             }
             let removed = cleanup_stale(&self.ipc)?;
-            tracing::info!(node = kind.name(), removed, "cleaned stale iceoryx2 resources");
+            tracing::info!(
+                node = kind.name(),
+                removed,
+                "cleaned stale iceoryx2 resources"
+            );
             let child = self.spawn(kind, &self.nodes[index].args)?;
             self.nodes[index].child = child;
             self.nodes[index].restarts += 1;
@@ -123,7 +147,10 @@ impl Supervisor {
 
     /// The pid of a node's current process.
     pub fn pid(&self, kind: NodeKind) -> Option<u32> {
-        self.nodes.iter().find(|n| n.kind == kind).map(|n| n.child.id())
+        self.nodes
+            .iter()
+            .find(|n| n.kind == kind)
+            .map(|n| n.child.id())
     }
 
     /// How many times each node was restarted.
@@ -135,7 +162,11 @@ impl Supervisor {
     pub fn wait_exit(&mut self, grace: Duration) {
         let deadline = Instant::now() + grace;
         while Instant::now() < deadline {
-            if self.nodes.iter_mut().all(|n| matches!(n.child.try_wait(), Ok(Some(_)))) {
+            if self
+                .nodes
+                .iter_mut()
+                .all(|n| matches!(n.child.try_wait(), Ok(Some(_))))
+            {
                 return;
             }
             std::thread::sleep(Duration::from_millis(10));

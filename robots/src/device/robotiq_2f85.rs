@@ -13,7 +13,8 @@ pub const MIN_GRIP_FORCE_N: f64 = 20.0;
 pub const MAX_GRIP_FORCE_N: f64 = 235.0;
 
 /// The calibrated speed table: (percent of maximum velocity, jaw speed in mm/s).
-pub const SPEED_TABLE: [(f64, f64); 4] = [(0.68, 1.6), (14.45, 30.0), (50.85, 80.0), (100.0, 131.33)];
+pub const SPEED_TABLE: [(f64, f64); 4] =
+    [(0.68, 1.6), (14.45, 30.0), (50.85, 80.0), (100.0, 131.33)];
 
 /// The study's calibration cubic: F = 87.6 i^3 - 216.0 i^2 + 191.4 i + 0.18 (N, i in A).
 ///
