@@ -105,9 +105,7 @@ fn bad_files_get_an_error_line_and_the_others_are_still_estimated() {
         write("nan.csv", &(r.join("\n") + "\n"))
     };
     let time = {
-        let swapped = rows[9];
-        rows[9] = rows[10];
-        rows[10] = swapped;
+        rows.swap(9, 10);
         write("time.csv", &(rows.join("\n") + "\n"))
     };
     let few = write("few.csv", "time_s,width_mm,force_n\n0,50,0\n0.1,49.9,0\n");
