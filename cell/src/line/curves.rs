@@ -135,9 +135,11 @@ mod tests {
         let curves = recorder.curves();
         assert_eq!(curves.len(), MAX_CURVES_PER_CLASS);
         assert!(curves[0].strain.len() <= MAX_POINTS);
-        // 10 N at 40 % strain on 1000 mm²: 10 kPa.
-        let last = curves[0].stress_pa.last().unwrap();
-        assert!((last - 9.99e3).abs() < 20.0, "{last}");
+        // Force i * 0.01 N on 1000 mm² at strain i * 0.02 / 50: stress = 25 kPa per unit strain.
+        for (e, p) in curves[0].strain.iter().zip(&curves[0].stress_pa) {
+            assert!((p - 25e3 * e).abs() < 1e-6, "{e} {p}");
+        }
+        assert!(*curves[0].strain.last().unwrap() > 0.39);
     }
 
     #[test]
