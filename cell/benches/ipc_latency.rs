@@ -22,7 +22,10 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, ServiceName};
 use robots::device::{Device, RawSample};
-use sortcell::ipc::{open_node, GripperSample, IpcConfig, IpcNode, Receiver, SampleKind, Sender};
+use sortcell::ipc::{
+    cleanup_stale, open_node, remove_cell_files, GripperSample, IpcConfig, IpcNode, Receiver,
+    SampleKind, Sender,
+};
 
 const PEER_ENV: &str = "SORTCELL_BENCH_PEER";
 const ARG_ENV: &str = "SORTCELL_BENCH_PEER_ARG";
@@ -84,6 +87,13 @@ impl Peer {
     }
 }
 
+/// Removes the bench cell's files (after cleaning a peer that had to be killed).
+fn tidy(cfg: &IpcConfig) -> Result<()> {
+    cleanup_stale(cfg)?;
+    remove_cell_files(cfg)?;
+    Ok(())
+}
+
 fn sample(i: u64, kind: SampleKind) -> GripperSample {
     let raw = RawSample {
         time_s: i as f64,
@@ -142,6 +152,9 @@ fn measure_iceoryx2(poll: bool, rounds: usize) -> Result<Times> {
     }
     tx.send(sample(0, SampleKind::Abort))?;
     peer.finish();
+    drop(peer);
+    drop((tx, rx, node));
+    tidy(&ping_cfg)?;
     Ok(times)
 }
 
@@ -229,6 +242,9 @@ fn measure_raw(rounds: usize) -> Result<Times> {
     }
     publisher.send_copy(sample(0, SampleKind::Abort))?;
     peer.finish();
+    drop(peer);
+    drop((publisher, subscriber, node));
+    tidy(&cfg)?;
     Ok(times)
 }
 

@@ -422,6 +422,7 @@ mod tests {
     use robots::device::{Device, RawSample};
 
     use super::*;
+    use crate::ipc::node::TestCell;
     use crate::ipc::payload::{CommandKind, GripperSample, Heartbeat, SampleKind, SkillCommand};
     use crate::ipc::{open_node, NodeKind};
 
@@ -455,7 +456,8 @@ mod tests {
     #[test]
     fn ten_thousand_samples_arrive_complete_and_in_order() {
         const N: u64 = 10_000;
-        let cfg = IpcConfig::unique("stream", "gen3").unwrap();
+        let cell = TestCell::new("stream");
+        let cfg = cell.cfg.clone();
         let node = open_node(&cfg, "estimator").unwrap();
         let rx = Receiver::<GripperSample>::open(&node, &cfg).unwrap();
 
@@ -485,7 +487,8 @@ mod tests {
 
     #[test]
     fn recv_timeout_wakes_on_a_later_send_and_times_out_when_idle() {
-        let cfg = IpcConfig::unique("wake", "gen3").unwrap();
+        let cell = TestCell::new("wake");
+        let cfg = cell.cfg.clone();
         let node = open_node(&cfg, "driver").unwrap();
         let rx = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
         assert_eq!(rx.recv_timeout(Duration::from_millis(20)).unwrap(), None);
@@ -512,7 +515,8 @@ mod tests {
 
     #[test]
     fn wait_any_reports_the_receiver_that_got_data() {
-        let cfg = IpcConfig::unique("any", "gen3").unwrap();
+        let cell = TestCell::new("any");
+        let cfg = cell.cfg.clone();
         let node = open_node(&cfg, "orchestrator").unwrap();
         let commands = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
         let heartbeats = Receiver::<Heartbeat>::open(&node, &cfg).unwrap();
@@ -549,7 +553,8 @@ mod tests {
 
     #[test]
     fn heartbeats_overflow_keeping_the_latest() {
-        let cfg = IpcConfig::unique("beat", "gen3").unwrap();
+        let cell = TestCell::new("beat");
+        let cfg = cell.cfg.clone();
         let node = open_node(&cfg, "orchestrator").unwrap();
         let rx = Receiver::<Heartbeat>::open(&node, &cfg).unwrap();
         let tx = Sender::<Heartbeat>::open_with_timeout(&node, &cfg, Duration::ZERO).unwrap();
@@ -567,7 +572,8 @@ mod tests {
 
     #[test]
     fn a_full_lossless_buffer_fails_after_the_send_timeout() {
-        let cfg = IpcConfig::unique("full", "gen3").unwrap();
+        let cell = TestCell::new("full");
+        let cfg = cell.cfg.clone();
         let node = open_node(&cfg, "orchestrator").unwrap();
         let rx = Receiver::<SkillCommand>::open(&node, &cfg).unwrap();
         let tx = Sender::<SkillCommand>::open_with_timeout(&node, &cfg, Duration::from_millis(30))
@@ -592,8 +598,10 @@ mod tests {
 
     #[test]
     fn cells_do_not_see_each_other() {
-        let a = IpcConfig::unique("iso", "gen3").unwrap();
-        let b = IpcConfig::unique("iso", "gen3").unwrap();
+        let cell_a = TestCell::new("iso");
+        let a = cell_a.cfg.clone();
+        let cell_b = TestCell::new("iso");
+        let b = cell_b.cfg.clone();
         let node_a = open_node(&a, "driver").unwrap();
         let node_b = open_node(&b, "estimator").unwrap();
         let rx_b = Receiver::<GripperSample>::open(&node_b, &b).unwrap();

@@ -19,7 +19,9 @@ mod error;
 pub use channel::{wait_any, Receiver, Sender, Waitable};
 pub use error::IpcError;
 pub use names::{IpcConfig, NodeKind, Topic};
-pub use node::{cleanup_stale, iceoryx2_config, node_census, open_node, IpcNode, NodeCensus};
+pub use node::{
+    cleanup_stale, iceoryx2_config, node_census, open_node, remove_cell_files, IpcNode, NodeCensus,
+};
 pub use payload::{
     CommandKind, EstimateMsg, EstimateStatus, GripperSample, Heartbeat, Message, ResultStatus,
     SampleKind, SkillCommand, SkillResult,

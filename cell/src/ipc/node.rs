@@ -4,6 +4,8 @@
 //! - [`open_node`]: an iceoryx2 node of this process in the cell ([`IpcNode`]).
 //! - [`cleanup_stale`]: removes the resources of the cell's dead nodes (call at start-up).
 //! - [`node_census`]: how many of the cell's nodes are alive / dead.
+//! - [`remove_cell_files`]: removes a finished cell's leftover directory and shared-memory
+//!   management segment (test and benchmark hygiene; refuses while any node exists).
 //!
 //! # Isolation
 //! The config is built in code from `Config::default()`; no `iceoryx2.toml` is read (iceoryx2
@@ -131,6 +133,58 @@ pub fn cleanup_stale(cfg: &IpcConfig) -> Result<usize, IpcError> {
         tracing::info!(cell = %cfg.cell, removed, "removed stale iceoryx2 nodes");
     }
     Ok(removed)
+}
+
+/// Removes what a cell leaves behind after its last node ended cleanly: its root directory
+/// (empty `nodes/`, `services/`) and the 16-byte iceoryx2 management segment
+/// `/dev/shm/sc_<cell>_*`. Does nothing and returns `false` while the cell has any node (alive
+/// or dead). For unique (test, benchmark) cells; a long-lived cell can keep its files.
+pub fn remove_cell_files(cfg: &IpcConfig) -> Result<bool, IpcError> {
+    if node_census(cfg)? != NodeCensus::default() {
+        return Ok(false);
+    }
+    let config = iceoryx2_config(cfg)?;
+    let root = std::path::PathBuf::from(config.global.root_path().to_string());
+    match std::fs::remove_dir_all(&root) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(node_error(cfg, "removing the cell directory", e)),
+    }
+    let prefix = config.global.prefix.as_str().to_owned();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                std::fs::remove_file(entry.path())
+                    .map_err(|e| node_error(cfg, "removing a shared-memory segment", e))?;
+            }
+        }
+    }
+    Ok(true)
+}
+
+/// A unique cell for a test; removes the cell's files when dropped (declare it before the
+/// nodes and ports so that it drops after them).
+#[cfg(test)]
+#[derive(Debug)]
+pub(crate) struct TestCell {
+    pub(crate) cfg: IpcConfig,
+}
+
+#[cfg(test)]
+impl TestCell {
+    #[allow(clippy::expect_used)]
+    pub(crate) fn new(base: &str) -> TestCell {
+        TestCell {
+            cfg: IpcConfig::unique(base, "gen3").expect("test cell names are valid"),
+        }
+    }
+}
+
+#[cfg(test)]
+impl Drop for TestCell {
+    fn drop(&mut self) {
+        let _ = remove_cell_files(&self.cfg);
+    }
 }
 
 #[cfg(test)]
@@ -272,5 +326,17 @@ mod tests {
         assert_eq!(tx.send(end).unwrap(), 1);
         let got = rx.try_recv().unwrap().expect("re-created services connect");
         assert_eq!((got.object_id, got.kind), (end.object_id, end.kind));
+        assert!(
+            !remove_cell_files(&cfg).unwrap(),
+            "refused while a node lives"
+        );
+        drop((rx, tx, _estimates, _commands, node));
+        assert!(remove_cell_files(&cfg).unwrap());
+        let root = iceoryx2_config(&cfg)
+            .unwrap()
+            .global
+            .root_path()
+            .to_string();
+        assert!(!std::path::Path::new(&root).exists());
     }
 }
