@@ -23,6 +23,14 @@
 //! subscriber is stuck or dead). Up to 8 subscribers and 16 listeners per topic. A subscriber
 //! only receives what was sent after it was created (no history): create receivers before
 //! commanding the peer that produces.
+//!
+//! # Connection pitfalls (iceoryx2 0.10, measured)
+//! - A subscriber connects to a new publisher lazily, on its next receive. Samples queue for
+//!   it meanwhile, but **they are lost if the publisher is dropped before that receive**: keep
+//!   a `Sender` alive until its messages were taken (e.g. send `Shutdown` on the long-lived
+//!   commands sender, not on a sender opened just for it and dropped at once).
+//! - [`Sender::open`] signals `/ready` once, so receivers blocked in `recv_timeout`/`wait_any`
+//!   wake (with no data) and connect; callers must treat a wake-up without data as normal.
 
 use std::marker::PhantomData;
 use std::time::{Duration, Instant};
