@@ -19,8 +19,8 @@ use serde::Deserialize;
 use skills::policy::Policy;
 
 use sortcell::config::CellConfig;
+use sortcell::ipc::SkillCommand;
 use sortcell::ipc::{cleanup_stale, open_node, IpcConfig, NodeKind, Receiver, Sender};
-use sortcell::ipc::{CommandKind, SkillCommand};
 use sortcell::line::arm_service_name;
 use sortcell::line::cell::{run_loop, FaultPlan, Inputs, IpcCell, PolicyParser};
 use sortcell::line::objects::{resolve, ObjectEntry};
@@ -317,11 +317,8 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     if live {
         eprintln!();
     }
-    let shutdown = Sender::<SkillCommand>::open(&node, &ipc)
-        .and_then(|s| s.send(SkillCommand::new(u64::MAX, 0, CommandKind::Shutdown)));
-    if let Err(e) = shutdown {
-        tracing::warn!(error = %e, "asking the driver to shut down");
-    }
+    // On the long-lived sender the driver is connected to (a new one would not be seen).
+    cell.shutdown_driver();
     supervisor.wait_exit(Duration::from_secs(1));
     let curves = cell.curves().curves();
     let policy = cell.policy().clone();

@@ -165,6 +165,17 @@ impl IpcCell {
         }
     }
 
+    /// Asks the driver to exit (at the end of a run).
+    pub fn shutdown_driver(&mut self) {
+        self.seq += 1;
+        if let Err(e) = self
+            .commands
+            .send(SkillCommand::new(self.seq, 0, CommandKind::Shutdown))
+        {
+            tracing::warn!(error = %e, "asking the driver to shut down");
+        }
+    }
+
     /// The journal's recorded ids (for the machine).
     pub fn recorded_ids(&self) -> Vec<u64> {
         self.journal.recorded_ids().iter().copied().collect()
