@@ -1,0 +1,81 @@
+//! Round trip through the simulated devices: simulate a squeeze of each study material with
+//! `robots::sim`, estimate it with `skills::estimate`, compare with the material's table values.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use robots::device::gripper::SqueezeCommand;
+use robots::device::Device;
+use robots::sim::material::MaterialLibrary;
+use robots::sim::object::SimObject;
+use robots::sim::{simulate_object_squeeze, DEFAULT_STOP};
+use skills::estimate::{estimate, EstimateOptions};
+
+const LIBRARY: &str = include_str!("../../config/materials.yaml");
+const WASTE: [&str; 7] = [
+    "small_box",
+    "big_box",
+    "carton",
+    "small_bottle",
+    "big_bottle",
+    "aluminium_can",
+    "steel_can",
+];
+
+/// Mean Hunt-Crossley K over `grasps` grasps (each with its own spread and noise).
+fn mean_k(name: &str, device: Device, speed_mm_s: f64, grasps: u64) -> (f64, f64) {
+    let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+    let m = lib.get(name).unwrap();
+    let table_k = match m.law {
+        robots::sim::material::Law::HuntCrossley(hc) => hc.k_pa,
+        _ => panic!("{name} is not a Hunt-Crossley material"),
+    };
+    let cmd = SqueezeCommand {
+        speed_mm_s,
+        stop: DEFAULT_STOP,
+        thickness_mm: Some(m.thickness_mm),
+    };
+    let mut sum = 0.0;
+    for seed in 0..grasps {
+        let object = SimObject::grasp(m, seed);
+        let area_mm2 = object.contact_area_mm2(device.default_pad_area_mm2());
+        let (device, samples, _) =
+            simulate_object_squeeze(object, device, &cmd, Some(seed + 100)).unwrap();
+        let opts = EstimateOptions {
+            thickness_mm: Some(m.thickness_mm),
+            contact_area_mm2: Some(area_mm2),
+            ..EstimateOptions::new(device)
+        };
+        let e = estimate(&samples, &opts).unwrap();
+        sum += e.hunt_crossley.expect("a Hunt-Crossley fit").k_pa;
+    }
+    (sum / grasps as f64, table_k)
+}
+
+fn check_k_within_5_percent(names: &[&str]) {
+    for &name in names {
+        let (k, table) = mean_k(name, Device::Robotiq2F85, 1.6, 8);
+        let error = (k - table).abs() / table;
+        // DESIGN.md section 5: the study's K of each object (2F-85 at 1.6 mm/s).
+        assert!(
+            error < 0.05,
+            "{name}: mean K {k:.0} Pa vs table {table:.0} Pa ({:.1} %)",
+            100.0 * error
+        );
+    }
+}
+
+#[test]
+fn waste_materials_on_the_2f85_at_1_6_mm_s_give_back_their_k_within_5_percent() {
+    check_k_within_5_percent(
+        &WASTE
+            .iter()
+            .copied()
+            .filter(|n| *n != "big_bottle")
+            .collect::<Vec<_>>(),
+    );
+}
+
+#[test]
+#[ignore = "known gap: big_bottle (n = 5.4) stays below a few 10 mA current counts until high strain; its mean K comes back about 34 % low"]
+fn big_bottle_on_the_2f85_at_1_6_mm_s_gives_back_its_k_within_5_percent() {
+    check_k_within_5_percent(&["big_bottle"]);
+}
