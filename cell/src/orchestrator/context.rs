@@ -48,8 +48,8 @@ pub trait CellContext {
     fn halt(&mut self);
     /// Append the outcome to the journal; it must be on disk when this returns `Ok`.
     fn record(&mut self, outcome: &Outcome) -> Result<(), Self::RecordError>;
-    /// Arm the one deadline (replacing any armed one): when `seconds` of simulated time have
-    /// passed, the loop sends `Timeout(phase)`.
+    /// Arm the one deadline (replacing any armed one): when `seconds` have passed (on the wall
+    /// clock in the line), the loop sends `Timeout(phase)`.
     fn arm_timeout(&mut self, phase: Phase, seconds: f64);
     /// Cancel the armed deadline, if any.
     fn disarm_timeout(&mut self);

@@ -54,7 +54,8 @@ pub const MAX_SQUEEZE_ATTEMPTS: u32 = 2;
 /// Place moves per object: into the class bin (or reject bin) and one more into the reject bin.
 pub const MAX_PLACE_ATTEMPTS: u32 = 2;
 
-/// Deadlines per phase, in simulated seconds (a missing field takes its default).
+/// Deadlines per phase, in seconds (a missing field takes its default). The line measures them on
+/// the wall clock: a dead or stalled process stops simulated time, so only the wall clock sees it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhaseTimeouts {
