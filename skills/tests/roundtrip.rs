@@ -10,15 +10,7 @@ use robots::sim::{simulate_object_squeeze, DEFAULT_STOP};
 use skills::estimate::{estimate, EstimateOptions};
 
 const LIBRARY: &str = include_str!("../../config/materials.yaml");
-const WASTE: [&str; 7] = [
-    "small_box",
-    "big_box",
-    "carton",
-    "small_bottle",
-    "big_bottle",
-    "aluminium_can",
-    "steel_can",
-];
+use robots::sim::conveyor::WASTE_SORTING_SET as WASTE;
 
 /// Mean Hunt-Crossley K over `grasps` grasps (each with its own spread and noise).
 fn mean_k(name: &str, device: Device, speed_mm_s: f64, grasps: u64) -> (f64, f64) {
