@@ -15,6 +15,9 @@ use robots::kinematics::{check_reachable, Arm, ArmModel};
 use serde::Deserialize;
 use serde_saphyr::Spanned;
 
+use crate::ipc::names::DEFAULT_PREFIX;
+use crate::ipc::IpcConfig;
+
 /// Which gripper or sensor does the squeezing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Gripper {
@@ -206,21 +209,16 @@ impl CellConfig {
                 ),
             ));
         }
-        let name_ok = |s: &str| {
-            !s.is_empty()
-                && s.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        };
-        for (key, value) in [("cell", &raw.cell), ("service_prefix", &raw.service_prefix)] {
-            if !name_ok(&value.value) {
-                return Err(at(
-                    &value.referenced,
-                    format!(
-                        "{key}: '{}' must be non-empty letters, digits, '_' or '-'",
-                        value.value
-                    ),
-                ));
-            }
+        // The names must make valid iceoryx2 service names: the IPC layer's rules decide.
+        let ipc = |prefix: &str, cell: &str| IpcConfig::with_prefix(prefix, cell, "arm");
+        if let Err(e) = ipc(DEFAULT_PREFIX, &raw.cell.value) {
+            return Err(at(&raw.cell.referenced, format!("cell: {e}")));
+        }
+        if let Err(e) = ipc(&raw.service_prefix.value, "cell") {
+            return Err(at(
+                &raw.service_prefix.referenced,
+                format!("service_prefix: {e}"),
+            ));
         }
         let positive = |key: &str, v: &Spanned<f64>| {
             if v.value.is_finite() && v.value > 0.0 {
@@ -447,6 +445,17 @@ mod tests {
         let bad = replace(GEN3, "speed_mm_s: 1.6", "speed_mm_s: fast");
         let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
         assert_eq!(err.line, line_of(&bad, "speed_mm_s"), "{err}");
+    }
+
+    #[test]
+    fn names_follow_the_ipc_naming_rules() {
+        let bad = replace(GEN3, "cell: line1", "cell: line_1");
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert_eq!(err.line, line_of(&bad, "cell: line_1"), "{err}");
+        assert!(err.message.starts_with("cell:"), "{err}");
+        let bad = replace(GEN3, "service_prefix: sortcell", "service_prefix: sort/cell");
+        let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
+        assert!(err.message.starts_with("service_prefix:"), "{err}");
     }
 
     #[test]

@@ -69,7 +69,6 @@ fn estimate_error_text(error: &EstimateError) -> String {
 
 fn estimate_file(
     text: &str,
-    args: &Args,
     base: &EstimateOptions,
     forced: Option<Device>,
     policy: Option<&Policy>,
@@ -107,7 +106,6 @@ fn estimate_file(
         out.insert("class".into(), json!(c.class));
         out.insert("bin".into(), json!(c.bin));
     }
-    let _ = args;
     Ok(Value::Object(out))
 }
 
@@ -152,7 +150,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         };
         let line = match read
             .map_err(|e| format!("cannot read: {e}"))
-            .and_then(|()| estimate_file(&text, args, &base, forced, policy.as_ref()))
+            .and_then(|()| estimate_file(&text, &base, forced, policy.as_ref()))
         {
             Ok(Value::Object(fields)) => {
                 let mut out = Map::new();

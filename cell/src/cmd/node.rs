@@ -16,6 +16,9 @@ pub struct Common {
     /// Cell name (isolates the iceoryx2 services).
     #[arg(long)]
     cell: String,
+    /// First segment of the service names (the driver takes it from its config).
+    #[arg(long, default_value = sortcell::ipc::names::DEFAULT_PREFIX)]
+    prefix: String,
     /// The supervisor's pid: the node exits when it is gone.
     #[arg(long)]
     parent_pid: Option<u32>,
@@ -68,7 +71,11 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
             let text =
                 std::fs::read_to_string(config).with_context(|| format!("reading {config}"))?;
             let config = CellConfig::from_yaml_str(&text, config)?;
-            let ipc = IpcConfig::new(&common.cell, arm_service_name(config.arm))?;
+            let ipc = IpcConfig::with_prefix(
+                &config.service_prefix,
+                &common.cell,
+                arm_service_name(config.arm),
+            )?;
             let objects = load_objects(materials, objects.as_deref(), *count, *seed, None)?;
             driver::run(driver::DriverSetup {
                 ipc,
@@ -82,7 +89,7 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
             if let Some(pid) = common.parent_pid {
                 line::watch_parent(pid);
             }
-            let ipc = IpcConfig::new(&common.cell, arm)?;
+            let ipc = IpcConfig::with_prefix(&common.prefix, &common.cell, arm)?;
             estimator::run(&ipc)?;
         }
     }

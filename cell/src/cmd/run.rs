@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 use clap::Args as ClapArgs;
-use robots::sim::conveyor::Conveyor;
+use robots::sim::conveyor::waste_sorting_order;
 use robots::sim::material::{Material, MaterialLibrary};
 use serde::Deserialize;
 use skills::policy::Policy;
@@ -93,31 +93,9 @@ pub fn load_objects(
             let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
             let list: ObjectsOnly = serde_saphyr::from_str(&text)
                 .map_err(|e| anyhow::anyhow!("{}", sortcell::config::yaml_error(file, &e)))?;
-            let any_class: Vec<String>;
-            let classes = match classes {
-                Some(c) => c,
-                None => {
-                    any_class = list
-                        .objects
-                        .iter()
-                        .filter_map(|o| o.expect.as_ref().map(|e| e.value.clone()))
-                        .collect();
-                    &any_class
-                }
-            };
             resolve(&list.objects, &library, classes).map_err(|e| anyhow::anyhow!("{file}: {e}"))
         }
-        None => {
-            let conveyor = Conveyor::waste_sorting(&library, count, seed)?;
-            conveyor
-                .map(|a| {
-                    library
-                        .get(&a.material)
-                        .cloned()
-                        .ok_or_else(|| anyhow::anyhow!("material {} vanished", a.material))
-                })
-                .collect()
-        }
+        None => Ok(waste_sorting_order(&library, count, seed)?),
     }
 }
 
@@ -181,7 +159,11 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     let args = &plan.args;
     let config = &plan.config;
     let cell_name = args.cell.clone().unwrap_or_else(|| config.cell.clone());
-    let ipc = IpcConfig::new(&cell_name, arm_service_name(config.arm))?;
+    let ipc = IpcConfig::with_prefix(
+        &config.service_prefix,
+        &cell_name,
+        arm_service_name(config.arm),
+    )?;
     let out_dir = PathBuf::from(args.out.clone().unwrap_or_else(|| config.out_dir.clone()));
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let journal_path = PathBuf::from(
@@ -257,6 +239,8 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
         cell_name.clone(),
         "--arm".to_string(),
         ipc.arm.clone(),
+        "--prefix".to_string(),
+        ipc.prefix.clone(),
     ];
     let t = config.timeouts;
     let mut supervisor = Supervisor::start(

@@ -21,7 +21,8 @@ pub const MAX_NAME_LEN: usize = 32;
 ///
 /// `cell`: 1..=32 characters of `[A-Za-z0-9-]` (no `_`: the cell name is embedded in the
 /// iceoryx2 file prefix `sc_<cell>_`, and excluding `_` makes no cell's prefix a prefix of
-/// another's). `arm`: 1..=32 characters of `[A-Za-z0-9_-]`. Functions that use the names
+/// another's). `arm` and `prefix` (the first segment of every service name, `sortcell` unless
+/// the cell config says otherwise): 1..=32 characters of `[A-Za-z0-9_-]`. Functions that use the names
 /// validate them and return [`IpcError::InvalidName`]; [`IpcConfig::new`] validates up front.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct IpcConfig {
@@ -29,7 +30,12 @@ pub struct IpcConfig {
     pub cell: String,
     /// The arm within the cell: `gen3`, `ur10`.
     pub arm: String,
+    /// First segment of the service names: `sortcell`.
+    pub prefix: String,
 }
+
+/// The default service prefix.
+pub const DEFAULT_PREFIX: &str = "sortcell";
 
 /// The pub-sub topics of a cell; each has a paired event service `<topic>/ready`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -111,9 +117,15 @@ impl NodeKind {
 impl IpcConfig {
     /// A validated config.
     pub fn new(cell: &str, arm: &str) -> Result<Self, IpcError> {
+        IpcConfig::with_prefix(DEFAULT_PREFIX, cell, arm)
+    }
+
+    /// A validated config whose services are named `<prefix>/<cell>/<arm>/<topic>`.
+    pub fn with_prefix(prefix: &str, cell: &str, arm: &str) -> Result<Self, IpcError> {
         let config = IpcConfig {
             cell: cell.to_owned(),
             arm: arm.to_owned(),
+            prefix: prefix.to_owned(),
         };
         config.validate()?;
         Ok(config)
@@ -133,23 +145,24 @@ impl IpcConfig {
         check_name("cell name", &self.cell, |c| {
             c.is_ascii_alphanumeric() || c == '-'
         })?;
-        check_name("arm name", &self.arm, |c| {
-            c.is_ascii_alphanumeric() || c == '-' || c == '_'
-        })
+        let word = |c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_';
+        check_name("arm name", &self.arm, word)?;
+        check_name("service prefix", &self.prefix, word)
     }
 
-    /// `sortcell/<cell>/<arm>/<topic>`.
+    /// `<prefix>/<cell>/<arm>/<topic>` (`sortcell/line1/gen3/gripper_samples`).
     pub fn service_name(&self, topic: Topic) -> Result<String, IpcError> {
         self.validate()?;
         Ok(format!(
-            "sortcell/{}/{}/{}",
+            "{}/{}/{}/{}",
+            self.prefix,
             self.cell,
             self.arm,
             topic.name()
         ))
     }
 
-    /// `sortcell/<cell>/<arm>/<topic>/ready`: the event service paired with `topic`.
+    /// `<prefix>/<cell>/<arm>/<topic>/ready`: the event service paired with `topic`.
     pub fn ready_name(&self, topic: Topic) -> Result<String, IpcError> {
         Ok(format!("{}/ready", self.service_name(topic)?))
     }

@@ -242,7 +242,8 @@ mod tests {
         assert_ne!(other.global.root_path(), config.global.root_path());
         assert!(iceoryx2_config(&IpcConfig {
             cell: "bad_cell".into(),
-            arm: "gen3".into()
+            arm: "gen3".into(),
+            prefix: "sortcell".into(),
         })
         .is_err());
     }

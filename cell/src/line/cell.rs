@@ -506,19 +506,3 @@ fn kill_process(pid: u32) {
         tracing::error!(error = %e, pid, "kill -KILL failed");
     }
 }
-
-/// Uses the fault flag constants so their meaning stays in one place.
-pub fn stream_fault_flags(kind: &str) -> Option<u32> {
-    Some(match kind {
-        "nan_samples" => fault::NAN_SAMPLES,
-        "inf_samples" => fault::INF_SAMPLES,
-        "drop_samples" => fault::DROP_SAMPLES,
-        "repeated_timestamps" => fault::REPEAT_TIME,
-        "backwards_timestamps" => fault::BACKWARDS_TIME,
-        "saturated_sensor" => fault::SATURATE,
-        "slip" => fault::SLIP,
-        "stream_stops" => fault::STREAM_STOPS,
-        "unreachable_pick" => fault::UNREACHABLE,
-        _ => return None,
-    })
-}

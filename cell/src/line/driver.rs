@@ -20,6 +20,8 @@ use robots::sim::clock::{Pacing, SimClock};
 use robots::sim::conveyor::{Arrival, Conveyor};
 use robots::sim::gripper::SimGripper;
 use robots::sim::material::Material;
+use robots::sim::noise::Noise;
+use robots::sim::APPROACH_MM;
 
 use crate::config::CellConfig;
 use crate::ipc::payload::fault;
@@ -32,8 +34,6 @@ use super::parent_alive;
 
 /// Jaw speed used to move the gripper to the object and to open it (not the squeeze speed).
 const JAW_TRAVEL_MM_S: f64 = 100.0;
-/// The gripper closes to this far above the object before squeezing (free air to detect contact).
-const PRE_CONTACT_MM: f64 = 5.0;
 
 /// Everything the driver needs to build its world.
 #[derive(Debug)]
@@ -160,7 +160,7 @@ pub fn run(setup: DriverSetup) -> anyhow::Result<()> {
             results.send(SkillResult::failed(&command, "unknown command kind"))?;
             continue;
         };
-        let result = match kind {
+        let mut result = match kind {
             CommandKind::Shutdown => {
                 tracing::info!("driver shuts down");
                 return Ok(());
@@ -176,7 +176,6 @@ pub fn run(setup: DriverSetup) -> anyhow::Result<()> {
                 r
             }
         };
-        let mut result = result;
         result.sim_time_s = world.clock.now_s();
         results.send(result)?;
         world.clock.pace();
@@ -244,7 +243,7 @@ fn grasp(world: &mut World, command: &SkillCommand) -> SkillResult {
     let run = |world: &mut World| -> Result<f64, String> {
         let arrival = current(world, command)?.clone();
         world.gripper.place(arrival.object.clone());
-        world.jaws_to(arrival.thickness_mm + PRE_CONTACT_MM)
+        world.jaws_to(arrival.thickness_mm + APPROACH_MM)
     };
     match run(world) {
         Ok(duration_s) => ok_after(command, duration_s),
@@ -270,7 +269,7 @@ fn squeeze(
         world.gripper.take();
     }
     // A re-squeeze starts from just above the object again.
-    if let Err(e) = world.jaws_to(arrival.thickness_mm + PRE_CONTACT_MM) {
+    if let Err(e) = world.jaws_to(arrival.thickness_mm + APPROACH_MM) {
         return Ok(SkillResult::failed(command, &e));
     }
     let squeeze = SqueezeCommand {
@@ -363,7 +362,7 @@ struct Corruption {
     faults: u32,
     param: f64,
     index: u64,
-    state: u64,
+    noise: Noise,
     last_time_s: f64,
 }
 
@@ -373,17 +372,9 @@ impl Corruption {
             faults: command.faults,
             param: command.fault_param,
             index: 0,
-            state: seed | 1,
+            noise: Noise::new(seed),
             last_time_s: 0.0,
         }
-    }
-
-    /// A uniform number in [0, 1) (xorshift64*: small, deterministic, good enough for dropping).
-    fn uniform(&mut self) -> f64 {
-        self.state ^= self.state >> 12;
-        self.state ^= self.state << 25;
-        self.state ^= self.state >> 27;
-        (self.state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// The samples to send for one true sample (none when dropped, two when repeated).
@@ -393,7 +384,7 @@ impl Corruption {
         if f & fault::PAUSE_MIDWAY != 0 && self.index == 100 {
             std::thread::sleep(Duration::from_millis(300));
         }
-        if f & fault::DROP_SAMPLES != 0 && self.uniform() < self.param.clamp(0.0, 1.0) {
+        if f & fault::DROP_SAMPLES != 0 && self.noise.unit() < self.param.clamp(0.0, 1.0) {
             return Vec::new();
         }
         if f & fault::NAN_SAMPLES != 0 && self.index % 50 == 25 {

@@ -54,15 +54,13 @@ pub struct ResolveError {
     pub message: String,
 }
 
-/// The class ids an `expect` may name (the policy's classes plus `unknown`).
-pub type KnownClasses<'a> = &'a [String];
-
 /// Expands repeats and resolves names; the expected class (when given) replaces the material's
-/// ground-truth class. `classes` lists the ids an expectation may name.
+/// ground-truth class. `classes`, when given, lists the ids an expectation may name (the
+/// supervisor checks them; the driver, given an already checked list, passes `None`).
 pub fn resolve(
     entries: &[ObjectEntry],
     library: &MaterialLibrary,
-    classes: KnownClasses<'_>,
+    classes: Option<&[String]>,
 ) -> Result<Vec<Material>, ResolveError> {
     let mut objects = Vec::new();
     for entry in entries {
@@ -81,7 +79,7 @@ pub fn resolve(
             MaterialRef::Inline(material) => (**material).clone(),
         };
         if let Some(expect) = &entry.expect {
-            if !classes.iter().any(|c| c == &expect.value) {
+            if let Some(classes) = classes.filter(|c| !c.contains(&expect.value)) {
                 return Err(at(
                     &expect.referenced,
                     format!(
@@ -122,7 +120,7 @@ mod tests {
         let text = "objects:\n  - material: steel_can\n    expect: metal\n  - material:\n      name: yogurt_cup\n      hunt_crossley: {k_pa: 18500, eta_pa_s: 1500, n: 3.0}\n      thickness_mm: 70\n    expect: plastic\n    repeat: 3\n";
         let list: ObjectList = serde_saphyr::from_str(text).unwrap();
         let library = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
-        let objects = resolve(&list.objects, &library, &classes()).unwrap();
+        let objects = resolve(&list.objects, &library, Some(&classes())).unwrap();
         assert_eq!(objects.len(), 4);
         assert_eq!(objects[0].name, "steel_can");
         assert_eq!(objects[3].name, "yogurt_cup");
@@ -134,13 +132,13 @@ mod tests {
         let library = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
         let text = "objects:\n  - material: steel_can\n  - material: unobtainium\n";
         let list: ObjectList = serde_saphyr::from_str(text).unwrap();
-        let err = resolve(&list.objects, &library, &classes()).unwrap_err();
+        let err = resolve(&list.objects, &library, Some(&classes())).unwrap_err();
         assert_eq!(err.line, 3, "{err}");
         assert!(err.message.contains("unobtainium"), "{err}");
 
         let text = "objects:\n  - material: steel_can\n    expect: glass\n";
         let list: ObjectList = serde_saphyr::from_str(text).unwrap();
-        let err = resolve(&list.objects, &library, &classes()).unwrap_err();
+        let err = resolve(&list.objects, &library, Some(&classes())).unwrap_err();
         assert_eq!(err.line, 3, "{err}");
         assert!(err.message.contains("glass"), "{err}");
     }

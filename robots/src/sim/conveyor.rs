@@ -73,22 +73,34 @@ impl Conveyor {
         count: usize,
         seed: u64,
     ) -> Result<Conveyor, SimError> {
-        let set = WASTE_SORTING_SET
-            .iter()
-            .map(|name| {
-                library
-                    .get(name)
-                    .cloned()
-                    .ok_or_else(|| SimError::UnknownMaterial((*name).to_owned()))
-            })
-            .collect::<Result<Vec<Material>, SimError>>()?;
-        // The order has its own stream, so the grasps do not depend on how the order was drawn.
-        let mut order = Noise::new(seed.wrapping_add(0x9E37_79B9_7F4A_7C15));
-        let objects = (0..count)
-            .map(|_| set[order.index(set.len())].clone())
-            .collect();
-        Ok(Conveyor::new(objects, seed))
+        Ok(Conveyor::new(
+            waste_sorting_order(library, count, seed)?,
+            seed,
+        ))
     }
+}
+
+/// The materials of the default stream, in order: `count` items of the waste-sorting set drawn
+/// uniformly at random (deterministic for `seed`).
+pub fn waste_sorting_order(
+    library: &MaterialLibrary,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<Material>, SimError> {
+    let set = WASTE_SORTING_SET
+        .iter()
+        .map(|name| {
+            library
+                .get(name)
+                .cloned()
+                .ok_or_else(|| SimError::UnknownMaterial((*name).to_owned()))
+        })
+        .collect::<Result<Vec<Material>, SimError>>()?;
+    // The order has its own stream, so the grasps do not depend on how the order was drawn.
+    let mut order = Noise::new(seed.wrapping_add(0x9E37_79B9_7F4A_7C15));
+    Ok((0..count)
+        .map(|_| set[order.index(set.len())].clone())
+        .collect())
 }
 
 impl Iterator for Conveyor {
