@@ -453,7 +453,11 @@ mod tests {
         let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
         assert_eq!(err.line, line_of(&bad, "cell: line_1"), "{err}");
         assert!(err.message.starts_with("cell:"), "{err}");
-        let bad = replace(GEN3, "service_prefix: sortcell", "service_prefix: sort/cell");
+        let bad = replace(
+            GEN3,
+            "service_prefix: sortcell",
+            "service_prefix: sort/cell",
+        );
         let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
         assert!(err.message.starts_with("service_prefix:"), "{err}");
     }

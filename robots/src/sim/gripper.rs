@@ -8,6 +8,7 @@ use crate::device::{Device, RawSample};
 
 use super::gripper_2f85::{Gripper2F85, Readout};
 use super::gripper_rg6::GripperRg6;
+use super::jaws::Jaws;
 use super::object::SimObject;
 use super::press_ft300::PressFt300;
 
@@ -34,46 +35,43 @@ impl SimGripper {
     }
 
     /// The same device with noise-free measurements (quantisation stays).
-    pub fn without_noise(self) -> SimGripper {
-        match self {
-            SimGripper::Robotiq2F85(g) => SimGripper::Robotiq2F85(g.without_noise()),
-            SimGripper::OnRobotRg6(g) => SimGripper::OnRobotRg6(g.without_noise()),
-            SimGripper::RobotiqFt300(g) => SimGripper::RobotiqFt300(g.without_noise()),
-        }
+    pub fn without_noise(mut self) -> SimGripper {
+        self.jaws_mut().silence();
+        self
     }
 
     /// The widest gap the device opens to (mm).
     pub fn max_width_mm(&self) -> f64 {
-        match self {
-            SimGripper::Robotiq2F85(_) => crate::device::robotiq_2f85::MAX_WIDTH_MM,
-            SimGripper::OnRobotRg6(_) => crate::device::onrobot_rg6::MAX_WIDTH_MM,
-            SimGripper::RobotiqFt300(_) => super::press_ft300::MAX_GAP_MM,
-        }
+        self.jaws().max_mm
     }
 
     /// Places an object in the jaws (or under the press); returns the previous one.
     pub fn place(&mut self, object: SimObject) -> Option<SimObject> {
-        match self {
-            SimGripper::Robotiq2F85(g) => g.place(object),
-            SimGripper::OnRobotRg6(g) => g.place(object),
-            SimGripper::RobotiqFt300(g) => g.place(object),
-        }
+        self.jaws_mut().place(object)
     }
 
     /// Takes the object out.
     pub fn take(&mut self) -> Option<SimObject> {
-        match self {
-            SimGripper::Robotiq2F85(g) => g.take(),
-            SimGripper::OnRobotRg6(g) => g.take(),
-            SimGripper::RobotiqFt300(g) => g.take(),
-        }
+        self.jaws_mut().take()
     }
 
     pub fn object(&self) -> Option<&SimObject> {
+        self.jaws().object()
+    }
+
+    fn jaws(&self) -> &Jaws {
         match self {
-            SimGripper::Robotiq2F85(g) => g.object(),
-            SimGripper::OnRobotRg6(g) => g.object(),
-            SimGripper::RobotiqFt300(g) => g.object(),
+            SimGripper::Robotiq2F85(g) => &g.jaws,
+            SimGripper::OnRobotRg6(g) => &g.jaws,
+            SimGripper::RobotiqFt300(g) => &g.jaws,
+        }
+    }
+
+    fn jaws_mut(&mut self) -> &mut Jaws {
+        match self {
+            SimGripper::Robotiq2F85(g) => &mut g.jaws,
+            SimGripper::OnRobotRg6(g) => &mut g.jaws,
+            SimGripper::RobotiqFt300(g) => &mut g.jaws,
         }
     }
 

@@ -20,8 +20,8 @@
 use crate::device::gripper::{Gripper, GripperError, SqueezeCommand, SqueezeReport};
 use crate::device::{robotiq_2f85, Device, RawSample};
 
-use super::noise::{Noise, FORCE_NOISE_N, WIDTH_NOISE_MM};
-use super::object::SimObject;
+use super::jaws::Jaws;
+use super::noise::{FORCE_NOISE_N, WIDTH_NOISE_MM};
 use super::squeeze::ContinuousCycle;
 
 /// The compression the sample period is sized for: a 50 mm item squeezed to 70 % strain.
@@ -81,10 +81,8 @@ pub fn reported_current_a(force_n: f64) -> f64 {
 #[derive(Clone, Debug)]
 pub struct Gripper2F85 {
     readout: Readout,
-    width_mm: f64,
     grip_force_n: f64,
-    object: Option<SimObject>,
-    noise: Noise,
+    pub(super) jaws: Jaws,
 }
 
 impl Gripper2F85 {
@@ -92,17 +90,9 @@ impl Gripper2F85 {
     pub fn new(readout: Readout, seed: u64) -> Gripper2F85 {
         Gripper2F85 {
             readout,
-            width_mm: robotiq_2f85::MAX_WIDTH_MM,
             grip_force_n: robotiq_2f85::MAX_GRIP_FORCE_N,
-            object: None,
-            noise: Noise::new(seed),
+            jaws: Jaws::open(robotiq_2f85::MAX_WIDTH_MM, seed),
         }
-    }
-
-    /// The same device with noise-free measurements (quantisation stays).
-    pub fn without_noise(mut self) -> Self {
-        self.noise = Noise::silent();
-        self
     }
 
     /// Sets the grip force (N) at which the gripper stops closing by itself (20-235 N).
@@ -119,20 +109,6 @@ impl Gripper2F85 {
         self.grip_force_n = grip_force_n;
         Ok(())
     }
-
-    /// Places an object between the jaws (replacing any); returns the previous one.
-    pub fn place(&mut self, object: SimObject) -> Option<SimObject> {
-        self.object.replace(object)
-    }
-
-    /// Takes the object out of the jaws.
-    pub fn take(&mut self) -> Option<SimObject> {
-        self.object.take()
-    }
-
-    pub fn object(&self) -> Option<&SimObject> {
-        self.object.as_ref()
-    }
 }
 
 impl Gripper for Gripper2F85 {
@@ -144,24 +120,12 @@ impl Gripper for Gripper2F85 {
     }
 
     fn width_mm(&self) -> f64 {
-        self.width_mm
+        self.jaws.gap_mm
     }
 
     fn move_to_width(&mut self, width_mm: f64) -> Result<(), GripperError> {
-        let max_mm = robotiq_2f85::MAX_WIDTH_MM;
-        if !(0.0..=max_mm).contains(&width_mm) {
-            return Err(GripperError::WidthOutOfRange {
-                device: self.device(),
-                width_mm,
-                max_mm,
-            });
-        }
-        self.width_mm = width_mm;
-        if let Some(o) = self.object.as_mut() {
-            // A position move: let the object settle at the new gap.
-            o.step(width_mm, 0.0, 1.0);
-        }
-        Ok(())
+        let device = self.device();
+        self.jaws.move_to(device, width_mm)
     }
 
     fn open(&mut self) -> Result<(), GripperError> {
@@ -196,14 +160,13 @@ impl Gripper for Gripper2F85 {
             pad_area_mm2: robotiq_2f85::PAD_AREA_MM2,
             device_force_limit_n: self.grip_force_n,
         };
-        let Gripper2F85 {
-            readout,
-            width_mm,
+        let readout = self.readout;
+        let Jaws {
+            gap_mm: width_mm,
             object,
             noise,
             ..
-        } = self;
-        let readout = *readout;
+        } = &mut self.jaws;
         let mut measure = |time_s: f64, gap_mm: f64, force_n: f64| {
             let noisy_n = force_n + noise.gaussian(FORCE_NOISE_N);
             match readout {
@@ -236,6 +199,7 @@ mod tests {
     use super::*;
     use crate::device::gripper::{StopCondition, StopReason};
     use crate::sim::material::{HuntCrossley, Law, Material, Spread};
+    use crate::sim::object::SimObject;
 
     fn foam(thickness_mm: f64) -> Material {
         Material {
@@ -261,7 +225,7 @@ mod tests {
         strain: f64,
     ) -> (Vec<RawSample>, SqueezeReport) {
         let mut g = Gripper2F85::new(readout, 11);
-        g.place(SimObject::nominal(&foam(l0)));
+        g.jaws.place(SimObject::nominal(&foam(l0)));
         g.move_to_width(l0 + 5.0).unwrap();
         let cmd = SqueezeCommand {
             speed_mm_s: speed,
@@ -364,7 +328,7 @@ mod tests {
             eta_pa_s: 3000.0,
             n: 1.0,
         });
-        g.place(SimObject::nominal(&Material {
+        g.jaws.place(SimObject::nominal(&Material {
             law: stiff,
             ..foam(50.0)
         }));

@@ -15,8 +15,8 @@
 use crate::device::gripper::{Gripper, GripperError, SqueezeCommand, SqueezeReport, StopReason};
 use crate::device::{onrobot_rg6, Device, RawSample};
 
-use super::noise::{Noise, FORCE_NOISE_N};
-use super::object::SimObject;
+use super::jaws::Jaws;
+use super::noise::FORCE_NOISE_N;
 
 /// Duration of one 1 mm closing step with its flag read.
 pub const STEP_PERIOD_S: f64 = 0.2;
@@ -26,38 +26,15 @@ pub const THRESHOLD_PERIOD_S: f64 = 0.1;
 /// A simulated RG6 with an optional object between its jaws.
 #[derive(Clone, Debug)]
 pub struct GripperRg6 {
-    width_mm: f64,
-    object: Option<SimObject>,
-    noise: Noise,
+    pub(super) jaws: Jaws,
 }
 
 impl GripperRg6 {
     /// Open and empty; measurement noise deterministic for `seed`.
     pub fn new(seed: u64) -> GripperRg6 {
         GripperRg6 {
-            width_mm: onrobot_rg6::MAX_WIDTH_MM,
-            object: None,
-            noise: Noise::new(seed),
+            jaws: Jaws::open(onrobot_rg6::MAX_WIDTH_MM, seed),
         }
-    }
-
-    /// The same device with noise-free measurements (quantisation stays).
-    pub fn without_noise(mut self) -> Self {
-        self.noise = Noise::silent();
-        self
-    }
-
-    /// Places an object between the jaws (replacing any); returns the previous one.
-    pub fn place(&mut self, object: SimObject) -> Option<SimObject> {
-        self.object.replace(object)
-    }
-
-    pub fn take(&mut self) -> Option<SimObject> {
-        self.object.take()
-    }
-
-    pub fn object(&self) -> Option<&SimObject> {
-        self.object.as_ref()
     }
 }
 
@@ -67,23 +44,11 @@ impl Gripper for GripperRg6 {
     }
 
     fn width_mm(&self) -> f64 {
-        self.width_mm
+        self.jaws.gap_mm
     }
 
     fn move_to_width(&mut self, width_mm: f64) -> Result<(), GripperError> {
-        let max_mm = onrobot_rg6::MAX_WIDTH_MM;
-        if !(0.0..=max_mm).contains(&width_mm) {
-            return Err(GripperError::WidthOutOfRange {
-                device: Device::OnRobotRg6,
-                width_mm,
-                max_mm,
-            });
-        }
-        self.width_mm = width_mm;
-        if let Some(o) = self.object.as_mut() {
-            o.step(width_mm, 0.0, 1.0);
-        }
-        Ok(())
+        self.jaws.move_to(Device::OnRobotRg6, width_mm)
     }
 
     fn open(&mut self) -> Result<(), GripperError> {
@@ -96,7 +61,7 @@ impl Gripper for GripperRg6 {
         on_sample: &mut dyn FnMut(RawSample),
     ) -> Result<SqueezeReport, GripperError> {
         cmd.validate(Device::OnRobotRg6)?;
-        let start_mm = self.width_mm;
+        let start_mm = self.jaws.gap_mm;
         // The steps run on a whole-mm grid below the start width.
         let mut gap = start_mm.floor();
         let mut threshold = onrobot_rg6::THRESHOLD_START_N;
@@ -104,10 +69,11 @@ impl Gripper for GripperRg6 {
         let (mut t, mut samples, mut peak_force_n) = (0.0_f64, 0_usize, 0.0_f64);
         let mut dt = STEP_PERIOD_S;
         let stop = loop {
-            let force_n = self.object.as_mut().map_or(0.0, |o| {
+            let force_n = self.jaws.object.as_mut().map_or(0.0, |o| {
                 o.step_force_n(gap, 0.0, dt, onrobot_rg6::PAD_AREA_MM2)
             });
-            let raw = onrobot_rg6::force_to_raw_n(force_n + self.noise.gaussian(FORCE_NOISE_N));
+            let raw =
+                onrobot_rg6::force_to_raw_n(force_n + self.jaws.noise.gaussian(FORCE_NOISE_N));
             if raw >= threshold {
                 on_sample(RawSample {
                     time_s: t,
@@ -145,7 +111,7 @@ impl Gripper for GripperRg6 {
         // Open back to the start width without streaming.
         let min_width_mm = gap;
         let travel_s = (start_mm - gap) / onrobot_rg6::STEP_MM * STEP_PERIOD_S;
-        if let Some(o) = self.object.as_mut() {
+        if let Some(o) = self.jaws.object.as_mut() {
             o.step(start_mm, 0.0, travel_s);
         }
         Ok(SqueezeReport {
@@ -164,6 +130,7 @@ mod tests {
     use super::*;
     use crate::device::gripper::StopCondition;
     use crate::sim::material::{HuntCrossley, Law, Material, Spread};
+    use crate::sim::object::SimObject;
 
     fn box_like() -> Material {
         Material {
@@ -184,7 +151,7 @@ mod tests {
 
     fn run(stop: StopCondition) -> (Vec<RawSample>, SqueezeReport, GripperRg6) {
         let mut g = GripperRg6::new(5);
-        g.place(SimObject::nominal(&box_like()));
+        g.jaws.place(SimObject::nominal(&box_like()));
         g.move_to_width(65.4).unwrap();
         let cmd = SqueezeCommand {
             speed_mm_s: 10.0,

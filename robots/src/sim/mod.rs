@@ -5,6 +5,7 @@
 //! - [`object`]: one grasped object instance (its drawn parameters, crush and recovery state).
 //! - [`gripper_2f85`], [`gripper_rg6`], [`press_ft300`]: the simulated devices, each a
 //!   [`Gripper`]; [`gripper::SimGripper`] picks one by `Device`.
+//! - [`jaws`]: the gap, object and noise every simulated device holds.
 //! - [`conveyor`]: delivers objects with their grasp offset and thickness; [`clock`]: sim time.
 //! - [`simulate_squeeze`] / [`simulate_object_squeeze`]: one whole squeeze as a sample list.
 //!
@@ -15,6 +16,7 @@ pub mod conveyor;
 pub mod gripper;
 pub mod gripper_2f85;
 pub mod gripper_rg6;
+pub mod jaws;
 pub mod material;
 pub mod noise;
 pub mod object;

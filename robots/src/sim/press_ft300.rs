@@ -11,8 +11,8 @@
 use crate::device::gripper::{Gripper, GripperError, SqueezeCommand, SqueezeReport};
 use crate::device::{robotiq_ft300, Device, RawSample};
 
-use super::noise::{Noise, WIDTH_NOISE_MM};
-use super::object::SimObject;
+use super::jaws::Jaws;
+use super::noise::WIDTH_NOISE_MM;
 use super::squeeze::ContinuousCycle;
 
 /// Highest sensor-face-to-table gap the press moves to (the arm's working height over the table).
@@ -23,38 +23,15 @@ pub const MAX_PRESS_SPEED_MM_S: f64 = 250.0;
 /// The UR10 + FT300 press with an optional object on the table under it.
 #[derive(Clone, Debug)]
 pub struct PressFt300 {
-    gap_mm: f64,
-    object: Option<SimObject>,
-    noise: Noise,
+    pub(super) jaws: Jaws,
 }
 
 impl PressFt300 {
     /// Raised to [`MAX_GAP_MM`], nothing on the table; measurement noise deterministic for `seed`.
     pub fn new(seed: u64) -> PressFt300 {
         PressFt300 {
-            gap_mm: MAX_GAP_MM,
-            object: None,
-            noise: Noise::new(seed),
+            jaws: Jaws::open(MAX_GAP_MM, seed),
         }
-    }
-
-    /// The same device with noise-free measurements (quantisation stays).
-    pub fn without_noise(mut self) -> Self {
-        self.noise = Noise::silent();
-        self
-    }
-
-    /// Puts an object on the table under the sensor; returns the previous one.
-    pub fn place(&mut self, object: SimObject) -> Option<SimObject> {
-        self.object.replace(object)
-    }
-
-    pub fn take(&mut self) -> Option<SimObject> {
-        self.object.take()
-    }
-
-    pub fn object(&self) -> Option<&SimObject> {
-        self.object.as_ref()
     }
 }
 
@@ -64,22 +41,11 @@ impl Gripper for PressFt300 {
     }
 
     fn width_mm(&self) -> f64 {
-        self.gap_mm
+        self.jaws.gap_mm
     }
 
     fn move_to_width(&mut self, width_mm: f64) -> Result<(), GripperError> {
-        if !(0.0..=MAX_GAP_MM).contains(&width_mm) {
-            return Err(GripperError::WidthOutOfRange {
-                device: Device::RobotiqFt300,
-                width_mm,
-                max_mm: MAX_GAP_MM,
-            });
-        }
-        self.gap_mm = width_mm;
-        if let Some(o) = self.object.as_mut() {
-            o.step(width_mm, 0.0, 1.0);
-        }
-        Ok(())
+        self.jaws.move_to(Device::RobotiqFt300, width_mm)
     }
 
     fn open(&mut self) -> Result<(), GripperError> {
@@ -106,11 +72,12 @@ impl Gripper for PressFt300 {
             pad_area_mm2: robotiq_ft300::FLANGE_AREA_MM2,
             device_force_limit_n: robotiq_ft300::MAX_FORCE_N,
         };
-        let PressFt300 {
+        let Jaws {
             gap_mm,
             object,
             noise,
-        } = self;
+            ..
+        } = &mut self.jaws;
         let max = robotiq_ft300::MAX_FORCE_N;
         let mut measure = |time_s: f64, gap: f64, force_n: f64| {
             let force_n = (force_n + noise.gaussian(robotiq_ft300::NOISE_N)).clamp(-max, max);
@@ -131,6 +98,7 @@ mod tests {
     use super::*;
     use crate::device::gripper::{StopCondition, StopReason};
     use crate::sim::material::{HuntCrossley, Law, Material, Spread};
+    use crate::sim::object::SimObject;
 
     fn foam() -> Material {
         Material {
@@ -151,7 +119,7 @@ mod tests {
 
     fn press(free_air_mm: f64) -> (Vec<RawSample>, SqueezeReport) {
         let mut p = PressFt300::new(9);
-        p.place(SimObject::nominal(&foam()));
+        p.jaws.place(SimObject::nominal(&foam()));
         p.move_to_width(40.0 + free_air_mm).unwrap();
         let cmd = SqueezeCommand {
             speed_mm_s: robotiq_ft300::PRESS_SPEED_MM_S,
