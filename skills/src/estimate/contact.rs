@@ -13,7 +13,10 @@
 //! sample of [`CONFIRM_SAMPLES`] consecutive samples above the threshold (the threshold is frozen
 //! at the first of them), so a single noise spike is not a contact. Contact is lost at the first
 //! sample of [`CONFIRM_SAMPLES`] consecutive samples at or below that threshold, or of a shorter
-//! such run that reaches the end of the recording.
+//! such run that reaches the end of the recording, but only once the force has been above
+//! twice the contact margin (`mean + 2 (threshold - mean)`): right after contact a slowly rising,
+//! quantised force (a large `n` read through the 2F-85's current) hovers around the threshold,
+//! and its dips are not a release.
 //!
 //! The OnRobot RG6 reports a sample only when its force threshold is reached, so every RG6
 //! sample is in contact: contact is sample 0 and is never lost.
@@ -42,11 +45,13 @@ pub struct ContactSpan {
 enum State {
     /// Looking for contact; `run` = (first index, frozen threshold, length) of a run above it.
     FreeAir { run: Option<(usize, f64, usize)> },
-    /// In contact since `contact`; `below` = (first index, length) of a run at or below.
+    /// In contact since `contact`; `below` = (first index, length) of a run at or below;
+    /// `armed` once the force has risen past twice the contact margin (loss is possible).
     InContact {
         contact: usize,
         threshold_n: Option<f64>,
         below: Option<(usize, usize)>,
+        armed: bool,
     },
     /// Contact lost at `end`.
     Lost {
@@ -84,6 +89,7 @@ impl ContactTracker {
                 contact: 0,
                 threshold_n: None,
                 below: None,
+                armed: false,
             }
         } else {
             State::FreeAir { run: None }
@@ -121,6 +127,7 @@ impl ContactTracker {
                             contact: start,
                             threshold_n: Some(thr),
                             below: None,
+                            armed: false,
                         };
                         Some(ContactEvent::Contact { contact: start })
                     }
@@ -134,8 +141,10 @@ impl ContactTracker {
                 contact,
                 threshold_n: Some(thr),
                 below,
+                armed,
             } => {
-                let below = if force_n <= thr {
+                let armed = armed || force_n > 2.0 * thr - self.baseline_mean;
+                let below = if armed && force_n <= thr {
                     let (start, len) = below.unwrap_or((index, 0));
                     Some((start, len + 1))
                 } else {
@@ -155,6 +164,7 @@ impl ContactTracker {
                             contact,
                             threshold_n: Some(thr),
                             below,
+                            armed,
                         };
                         None
                     }
@@ -207,6 +217,7 @@ impl ContactTracker {
                 contact,
                 threshold_n,
                 below,
+                ..
             } => Some(ContactSpan {
                 contact,
                 end: below.map_or(self.pushed, |(start, _)| start),
