@@ -182,6 +182,7 @@ fn policy_check_accepts_shipped_policies_and_names_line_and_column() {
         "check",
         "policies/recycling.yaml",
         "policies/recycling_rg6.yaml",
+        "policies/recycling_ft300.yaml",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let dir = scratch("cli-policy");

@@ -76,24 +76,14 @@ fn gen3_2f85_sorts_100_waste_objects_into_the_right_bins() {
 }
 
 #[test]
-#[ignore = "known gap: at the FT300's fixed 30 mm/s press, paper's eta*rate exceeds K, the release loses contact at once, and K comes out about 2x high (paper lands in metal); needs an FT300 policy or a rate-aware fit"]
 fn ur10_ft300_sorts_100_waste_objects_into_the_right_bins() {
+    // config/cell_ur10_ft300.yaml with its own policy (the press's fixed 30 mm/s: see there).
     let dir = scratch("ft300");
-    let text = std::fs::read_to_string(repo().join("config/cell_ur10.yaml")).unwrap();
-    let config = text
-        .replacen("gripper: onrobot_rg6", "gripper: robotiq_ft300", 1)
-        .replacen(
-            "policy: policies/recycling_rg6.yaml",
-            "policy: policies/recycling.yaml",
-            1,
-        );
-    let path = dir.join("cell_ft300.yaml");
-    std::fs::write(&path, config).unwrap();
     let summary = run_line(
         &dir,
         &[
             "--config",
-            path.to_str().unwrap(),
+            "config/cell_ur10_ft300.yaml",
             "--count",
             "100",
             "--seed",

@@ -395,6 +395,7 @@ mod tests {
 
     const GEN3: &str = include_str!("../../config/cell.yaml");
     const UR10: &str = include_str!("../../config/cell_ur10.yaml");
+    const UR10_FT300: &str = include_str!("../../config/cell_ur10_ft300.yaml");
 
     #[test]
     fn shipped_configs_load_and_are_reachable() {
@@ -407,6 +408,12 @@ mod tests {
         }
         let ur10 = CellConfig::from_yaml_str(UR10, "config/cell_ur10.yaml").unwrap();
         assert_eq!(ur10.arm, ArmModel::Ur10);
+        assert_eq!(ur10.gripper, Gripper::OnRobotRg6);
+        let ft300 = CellConfig::from_yaml_str(UR10_FT300, "config/cell_ur10_ft300.yaml").unwrap();
+        assert_eq!(
+            (ft300.arm, ft300.gripper),
+            (ArmModel::Ur10, Gripper::RobotiqFt300)
+        );
     }
 
     fn replace(text: &str, from: &str, to: &str) -> String {

@@ -17,6 +17,10 @@ const RECYCLING_RG6: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../policies/recycling_rg6.yaml"
 ));
+const RECYCLING_FT300: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../policies/recycling_ft300.yaml"
+));
 
 /// (object, expected class, K [Pa], eta [Pa s], n) from the study's Hunt-Crossley table.
 const TABLE: [(&str, &str, f64, f64, f64); 7] = [
@@ -72,6 +76,7 @@ fn shipped_files_load_with_the_four_classes() {
     for (name, text) in [
         ("recycling.yaml", RECYCLING),
         ("recycling_rg6.yaml", RECYCLING_RG6),
+        ("recycling_ft300.yaml", RECYCLING_FT300),
     ] {
         let policy = Policy::from_yaml_str(text).unwrap_or_else(|e| panic!("{name}:\n{e}"));
         assert_eq!(
