@@ -428,7 +428,7 @@ pub mod fault {
     pub const REPEAT_TIME: u32 = 1 << 9;
     /// Send some samples with a time before the previous one.
     pub const BACKWARDS_TIME: u32 = 1 << 10;
-    /// Clip the effort reading at `fault_param` (a saturated sensor).
+    /// The effort reading sticks at the sensor's full scale from the 40th sample (saturated).
     pub const SATURATE: u32 = 1 << 11;
 }
 

@@ -14,7 +14,7 @@ use std::time::Duration;
 use anyhow::Context;
 use nalgebra::{Isometry3, Vector3};
 use robots::device::gripper::{Gripper, SqueezeCommand, StopCondition};
-use robots::device::{contact_area_mm2, RawSample};
+use robots::device::{contact_area_mm2, Device, RawSample};
 use robots::kinematics::SimArm;
 use robots::sim::clock::{Pacing, SimClock};
 use robots::sim::conveyor::{Arrival, Conveyor};
@@ -296,6 +296,7 @@ fn squeeze(
     ))?;
     let mut corrupt = Corruption::new(
         command,
+        device,
         world.seed ^ id.rotate_left(17) ^ u64::from(attempt),
     );
     let mut send_error = None;
@@ -362,16 +363,18 @@ struct Corruption {
     faults: u32,
     param: f64,
     index: u64,
+    full_scale: f64,
     noise: Noise,
     last_time_s: f64,
 }
 
 impl Corruption {
-    fn new(command: &SkillCommand, seed: u64) -> Corruption {
+    fn new(command: &SkillCommand, device: Device, seed: u64) -> Corruption {
         Corruption {
             faults: command.faults,
             param: command.fault_param,
             index: 0,
+            full_scale: device.effort_full_scale().unwrap_or(1e3),
             noise: Noise::new(seed),
             last_time_s: 0.0,
         }
@@ -393,8 +396,9 @@ impl Corruption {
         if f & fault::INF_SAMPLES != 0 && self.index % 50 == 25 {
             raw.width_mm = f64::INFINITY;
         }
-        if f & fault::SATURATE != 0 && self.param.is_finite() {
-            raw.effort = raw.effort.min(self.param);
+        if f & fault::SATURATE != 0 && self.index >= 40 {
+            // A stuck sensor: it reads its full scale (or, without one, a constant).
+            raw.effort = self.full_scale;
         }
         if f & fault::BACKWARDS_TIME != 0 && self.index % 60 == 30 {
             raw.time_s = self.last_time_s - 0.01;

@@ -90,6 +90,17 @@ impl Device {
         }
     }
 
+    /// The full scale of the effort reading, where the device has one: a reading at or beyond it
+    /// is saturated (2F-85: 1 A of motor current; FT300: 300 N). RG6 thresholds stop at 120 N
+    /// by design, and calibrated `force` recordings have no fixed range.
+    pub fn effort_full_scale(self) -> Option<f64> {
+        match self {
+            Device::Robotiq2F85 => Some(robotiq_2f85::MAX_CURRENT_A),
+            Device::RobotiqFt300 => Some(robotiq_ft300::MAX_FORCE_N),
+            Device::Force | Device::OnRobotRg6 => None,
+        }
+    }
+
     /// Whether the device closes continuously, so that the recording has a usable strain rate
     /// (and so viscoelastic parameters). The RG6 closes in steps and reports no rate.
     pub fn has_rate(self) -> bool {

@@ -5,7 +5,7 @@
 //!   (the CSV line is `index + 2`).
 //! - [`check_sample`]: the check every sample passes, shared by the batch and online paths.
 
-use robots::device::RawSample;
+use robots::device::{Device, RawSample};
 
 /// Fewest samples a recording must have to be estimated.
 pub const MIN_SAMPLES: usize = 10;
@@ -30,6 +30,14 @@ pub enum EstimateError {
         time_s: f64,
         previous_s: f64,
     },
+    #[error(
+        "sample {index}: effort {value} is at the sensor's full scale {full_scale} (saturated)"
+    )]
+    Saturated {
+        index: usize,
+        value: f64,
+        full_scale: f64,
+    },
     #[error("no contact: the force never rose clearly above the free-air baseline")]
     NoContact,
     #[error("invalid option {name}: {reason}")]
@@ -41,17 +49,20 @@ impl EstimateError {
     pub fn sample_index(&self) -> Option<usize> {
         match self {
             EstimateError::NonFinite { index, .. }
-            | EstimateError::NonMonotonicTime { index, .. } => Some(*index),
+            | EstimateError::NonMonotonicTime { index, .. }
+            | EstimateError::Saturated { index, .. } => Some(*index),
             _ => None,
         }
     }
 }
 
-/// Checks one sample: all fields finite, time strictly after `previous_time_s` (if any).
+/// Checks one sample: all fields finite, the effort below the device's full scale (a saturated
+/// sensor says nothing about the force), time strictly after `previous_time_s` (if any).
 pub fn check_sample(
     index: usize,
     sample: &RawSample,
     previous_time_s: Option<f64>,
+    device: Device,
 ) -> Result<(), EstimateError> {
     for (field, value) in [
         ("time_s", sample.time_s),
@@ -63,6 +74,15 @@ pub fn check_sample(
                 index,
                 field,
                 value,
+            });
+        }
+    }
+    if let Some(full_scale) = device.effort_full_scale() {
+        if sample.effort.abs() >= full_scale {
+            return Err(EstimateError::Saturated {
+                index,
+                value: sample.effort,
+                full_scale,
             });
         }
     }
@@ -81,6 +101,15 @@ pub fn check_sample(
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_reading_at_full_scale_is_saturated() {
+        let e = check_sample(5, &s(0.1, 50.0, 1.0), None, Device::Robotiq2F85).unwrap_err();
+        assert_eq!(e.sample_index(), Some(5));
+        assert!(e.to_string().contains("saturated"), "{e}");
+        assert!(check_sample(5, &s(0.1, 50.0, 0.99), None, Device::Robotiq2F85).is_ok());
+        assert!(check_sample(5, &s(0.1, 50.0, 1.0), None, Device::Force).is_ok());
+    }
+
     fn s(time_s: f64, width_mm: f64, effort: f64) -> RawSample {
         RawSample {
             time_s,
@@ -91,9 +120,9 @@ mod tests {
 
     #[test]
     fn sample_checks_name_field_and_index() {
-        assert!(check_sample(0, &s(0.0, 50.0, 0.0), None).is_ok());
-        assert!(check_sample(1, &s(0.1, 50.0, 0.0), Some(0.0)).is_ok());
-        let e = check_sample(7, &s(0.1, f64::NAN, 0.0), Some(0.0)).unwrap_err();
+        assert!(check_sample(0, &s(0.0, 50.0, 0.0), None, Device::Force).is_ok());
+        assert!(check_sample(1, &s(0.1, 50.0, 0.0), Some(0.0), Device::Force).is_ok());
+        let e = check_sample(7, &s(0.1, f64::NAN, 0.0), Some(0.0), Device::Force).unwrap_err();
         assert!(matches!(
             e,
             EstimateError::NonFinite {
@@ -103,7 +132,7 @@ mod tests {
             }
         ));
         assert_eq!(e.sample_index(), Some(7));
-        let e = check_sample(3, &s(0.1, 50.0, f64::INFINITY), None).unwrap_err();
+        let e = check_sample(3, &s(0.1, 50.0, f64::INFINITY), None, Device::Force).unwrap_err();
         assert!(matches!(
             e,
             EstimateError::NonFinite {
@@ -111,7 +140,7 @@ mod tests {
                 ..
             }
         ));
-        let e = check_sample(4, &s(0.1, 50.0, 0.0), Some(0.1)).unwrap_err();
+        let e = check_sample(4, &s(0.1, 50.0, 0.0), Some(0.1), Device::Force).unwrap_err();
         assert!(matches!(
             e,
             EstimateError::NonMonotonicTime { index: 4, .. }

@@ -178,7 +178,7 @@ pub fn estimate(
     opts.validate()?;
     let mut previous = None;
     for (i, s) in samples.iter().enumerate() {
-        check_sample(i, s, previous)?;
+        check_sample(i, s, previous, opts.device)?;
         previous = Some(s.time_s);
     }
     if samples.len() < MIN_SAMPLES {

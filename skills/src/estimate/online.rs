@@ -91,7 +91,12 @@ impl OnlineEstimator {
     /// index the sample would have had).
     pub fn push(&mut self, sample: RawSample) -> Result<(), EstimateError> {
         let index = self.samples.len();
-        check_sample(index, &sample, self.samples.last().map(|s| s.time_s))?;
+        check_sample(
+            index,
+            &sample,
+            self.samples.last().map(|s| s.time_s),
+            self.opts.device,
+        )?;
         let force_n = self.opts.device.effort_to_force_n(sample.effort);
         self.samples.push(sample);
         self.forces_n.push(force_n);
