@@ -7,6 +7,7 @@
 //!   orchestrator's IPC context and loop, summary.
 //! - [`orchestrator`]: the statig state machine that sequences pick, squeeze, classify, place;
 //!   the journal of outcomes; policy hot reload.
+//! - [`scenario`]: scripted scenario files: objects, faults, expectations.
 //! - [`plot`]: SVG figures of a run (stress/strain by class, the K-eta plane with class boxes).
 //!
 //! The `sortcell` binary (main.rs) wires these into processes and subcommands.
@@ -16,3 +17,4 @@ pub mod ipc;
 pub mod line;
 pub mod orchestrator;
 pub mod plot;
+pub mod scenario;

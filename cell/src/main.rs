@@ -32,6 +32,9 @@ enum Command {
     Sim(cmd::sim::Command),
     /// Run the mock recycling line on the simulated world and print the summary.
     Run(cmd::run::Args),
+    /// Scripted scenarios: validate them (`run --scenario FILE` runs one).
+    #[command(subcommand)]
+    Scenario(cmd::scenario::Command),
     /// The line's child processes (started by `run`).
     #[command(subcommand, hide = true)]
     Node(cmd::node::Command),
@@ -46,6 +49,7 @@ fn main() -> ExitCode {
         Command::Robot(command) => cmd::robot::run(&command),
         Command::Sim(command) => cmd::sim::run(&command),
         Command::Run(args) => cmd::run::run(&args),
+        Command::Scenario(command) => cmd::scenario::run(&command),
         Command::Node(command) => cmd::node::run(&command),
     };
     match result {
@@ -59,7 +63,8 @@ fn main() -> ExitCode {
 
 /// Logs go to stderr; `RUST_LOG` overrides the default level (info for the line, warn otherwise).
 fn init_logging(line: bool) {
-    let default = if line { "info" } else { "warn" };
+    // k logs every URDF link at info: keep it at warn.
+    let default = if line { "info,k=warn" } else { "warn" };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
     let _ = tracing_subscriber::fmt()

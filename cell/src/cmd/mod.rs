@@ -5,6 +5,7 @@ pub mod node;
 pub mod policy;
 pub mod robot;
 pub mod run;
+pub mod scenario;
 pub mod sim;
 
 /// Parses a comma-separated list of numbers (`1,2.5,-3`).

@@ -29,6 +29,7 @@ use sortcell::line::supervisor::Supervisor;
 use sortcell::orchestrator::journal::read_outcomes;
 use sortcell::orchestrator::{Journal, MachineConfig, Orchestrator, PhaseTimeouts, PolicyWatcher};
 use sortcell::plot;
+use sortcell::scenario::Scenario;
 
 #[derive(Debug, Clone, ClapArgs)]
 pub struct Args {
@@ -67,6 +68,10 @@ pub struct Args {
     /// Simulated material library.
     #[arg(long, default_value = "config/materials.yaml")]
     pub materials: String,
+    /// Run a scenario file instead (its arm, gripper, objects, faults and expectations); exit 0
+    /// when it passes, 1 when it fails, 2 when the file is invalid.
+    #[arg(long)]
+    pub scenario: Option<String>,
 }
 
 /// Only the `objects:` of a file (an object list, or a scenario already validated).
@@ -97,12 +102,6 @@ pub fn load_objects(
         }
         None => Ok(waste_sorting_order(&library, count, seed)?),
     }
-}
-
-/// A parser for the policy file that names the file in its errors.
-pub fn policy_parser(path: &str) -> PolicyParser {
-    let path = path.to_string();
-    Box::new(move |text: &str| Policy::from_yaml_str(text).map_err(|e| format!("{path}: {e}")))
 }
 
 fn set_aside(journal: &Path) -> anyhow::Result<()> {
@@ -178,7 +177,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     if args.fresh {
         set_aside(&journal_path)?;
     }
-    let watcher = PolicyWatcher::open(&plan.policy_path, policy_parser(&plan.policy_path))?;
+    let watcher = PolicyWatcher::open(&plan.policy_path, Policy::from_yaml_str as PolicyParser)?;
     let classes: Vec<String> = watcher
         .policy()
         .class_ids()
@@ -351,6 +350,9 @@ fn write_plots(
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    if let Some(file) = &args.scenario {
+        return run_scenario(args, file);
+    }
     let plan = RunPlan::from_args(args)?;
     let report = execute(&plan)?;
     print_report(&report, args.json, None)?;
@@ -376,4 +378,97 @@ pub fn print_report(
         println!("plots and summary.json in {}", report.out_dir.display());
     }
     Ok(())
+}
+
+/// Reads a file named in a scenario (relative to the working directory).
+pub fn read_text(path: &str) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))
+}
+
+/// `sortcell run --scenario FILE`: runs it on a working copy of its policy in its own output
+/// folder (`out/scenarios/<name>` unless `--out`), with a fresh journal, and checks it.
+fn run_scenario(args: &Args, file: &str) -> anyhow::Result<ExitCode> {
+    let scenario = match read_text(file).and_then(|text| {
+        Scenario::load(&text, file, &args.materials, &read_text).map_err(|e| e.to_string())
+    }) {
+        Ok(scenario) => scenario,
+        Err(error) => {
+            eprintln!("{error}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let safe: String = scenario
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let out_dir = PathBuf::from(
+        args.out
+            .clone()
+            .unwrap_or_else(|| format!("out/scenarios/{safe}")),
+    );
+    std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let policy_copy = out_dir.join("policy.yaml");
+    std::fs::copy(&scenario.policy_path, &policy_copy).with_context(|| {
+        format!(
+            "copying {} to {}",
+            scenario.policy_path,
+            policy_copy.display()
+        )
+    })?;
+    let journal = args
+        .journal
+        .clone()
+        .unwrap_or_else(|| out_dir.join("journal.jsonl").display().to_string());
+    let policy_path = policy_copy.display().to_string();
+    let plan = RunPlan {
+        args: Args {
+            config: scenario.config_path.clone(),
+            policy: Some(policy_path.clone()),
+            objects: Some(file.to_string()),
+            count: scenario.objects,
+            seed: scenario.seed,
+            cell: Some(
+                args.cell
+                    .clone()
+                    .unwrap_or_else(|| format!("s{}", std::process::id())),
+            ),
+            journal: Some(journal),
+            out: Some(out_dir.display().to_string()),
+            fresh: true,
+            scenario: None,
+            ..args.clone()
+        },
+        faults: scenario.faults.clone(),
+        policy_path,
+        config: scenario.config.clone(),
+        config_path: scenario.config_path.clone(),
+    };
+    let report = execute(&plan)?;
+    let failures = scenario.check(&report.outcomes);
+    let passed = failures.is_empty();
+    let extra =
+        serde_json::json!({"scenario": scenario.name, "passed": passed, "failures": failures});
+    print_report(&report, args.json, Some(extra))?;
+    if !args.json {
+        println!(
+            "scenario {}: {}",
+            scenario.name,
+            if passed { "passed" } else { "FAILED" }
+        );
+        for failure in &failures {
+            println!("  {failure}");
+        }
+    }
+    Ok(if passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use skills::policy::{Feature, FeatureSource, Policy};
+use skills::policy::{Feature, FeatureSource, Policy, PolicyErrors};
 
 use crate::config::SqueezeParams;
 use crate::ipc::payload::{fault, present};
@@ -33,8 +33,8 @@ use crate::orchestrator::{
 use super::curves::CurveRecorder;
 use super::supervisor::Supervisor;
 
-/// Parses a policy file's text; errors carry the file name, line and column.
-pub type PolicyParser = Box<dyn Fn(&str) -> Result<Policy, String>>;
+/// Parses a policy file's text (the watcher adds the file name to the errors' line and column).
+pub type PolicyParser = fn(&str) -> Result<Policy, PolicyErrors>;
 
 /// How often the loop wakes when nothing happens, to watch the children.
 const SUPERVISION_TICK: Duration = Duration::from_millis(200);
@@ -52,6 +52,8 @@ pub enum Fault {
     Stream { flags: u32, param: f64 },
     /// Before the object is requested, the policy file's content becomes `text`.
     PolicyEdit { text: String },
+    /// The object's pick pose cannot be reached (it lies off the belt).
+    UnreachablePick,
 }
 
 /// The faults of a run, by object id.
@@ -321,7 +323,14 @@ impl CellContext for IpcCell {
     }
 
     fn approach(&mut self, arrival: &Arrival) {
-        self.send(arrival.object_id, CommandKind::Approach, |_| {});
+        let off_belt = self
+            .faults_of(arrival.object_id)
+            .contains(&Fault::UnreachablePick);
+        self.send(arrival.object_id, CommandKind::Approach, |c| {
+            if off_belt {
+                c.faults = fault::UNREACHABLE;
+            }
+        });
     }
 
     fn grasp(&mut self, arrival: &Arrival) {
@@ -353,7 +362,7 @@ impl CellContext for IpcCell {
                     flags |= f;
                     param = *p;
                 }
-                Fault::PolicyEdit { .. } => {}
+                Fault::PolicyEdit { .. } | Fault::UnreachablePick => {}
             }
         }
         self.send(arrival.object_id, CommandKind::Squeeze, |c| {

@@ -11,6 +11,7 @@
 //!       thickness_mm: 70
 //!     expect: plastic
 //!     repeat: 5                    # optional, default 1
+//!     bin: plastic                 # optional: the bin it must land in (scenarios check it)
 //! ```
 //! [`resolve`] expands repeats and looks names up in the library; the expected class becomes the
 //! material's ground-truth class, which the simulator reports with each arrival.
@@ -28,6 +29,9 @@ pub struct ObjectEntry {
     pub expect: Option<Spanned<String>>,
     #[serde(default)]
     pub repeat: Option<Spanned<usize>>,
+    /// Optional: the bin it must land in (scenarios check it; e.g. after a policy edit).
+    #[serde(default)]
+    pub bin: Option<Spanned<String>>,
 }
 
 /// A material by library name, or defined inline.

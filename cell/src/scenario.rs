@@ -1,0 +1,518 @@
+//! Scripted scenarios: which arm and gripper, which objects in which order, which faults when,
+//! and what must come out.
+//!
+//! [`Scenario::load`] parses and validates a scenario file (line and column in every error,
+//! [`ScenarioError`]): unknown keys, an arm/gripper pair the cell does not have, a config whose
+//! poses are unreachable, unknown materials or classes, faults on objects that do not exist.
+//! [`Scenario::check`] compares a finished run with the expectations and names every failure
+//! with the object, its estimate and its class.
+//!
+//! ```yaml
+//! name: waste-set-gen3
+//! config: config/cell.yaml          # optional; default from arm + gripper
+//! arm: kinova_gen3                  # or ur10
+//! gripper: robotiq_2f85             # or onrobot_rg6, robotiq_ft300
+//! policy: policies/recycling.yaml   # optional; default: the config's
+//! seed: 7
+//! objects: [...]                    # see line::objects
+//! faults:
+//!   - {kind: kill_estimator, object: 3, phase: squeezing}
+//! expect:
+//!   accuracy_min: 1.0               # over the objects without an injected fault
+//!   outcomes_recorded: all
+//! ```
+
+use std::collections::BTreeMap;
+
+use robots::sim::material::MaterialLibrary;
+use serde::Deserialize;
+use serde_saphyr::{Location, Spanned};
+use skills::policy::Policy;
+
+use crate::config::{yaml_error, CellConfig, ConfigError, Gripper};
+use crate::ipc::payload::fault;
+use crate::line::cell::{Fault, FaultPlan};
+use crate::line::objects::{resolve, ObjectEntry};
+use crate::orchestrator::Outcome;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: Spanned<String>,
+    #[serde(default)]
+    config: Option<Spanned<String>>,
+    arm: Spanned<String>,
+    gripper: Spanned<String>,
+    #[serde(default)]
+    policy: Option<Spanned<String>>,
+    #[serde(default)]
+    seed: Option<u64>,
+    objects: Spanned<Vec<ObjectEntry>>,
+    #[serde(default)]
+    faults: Vec<Spanned<FaultEntry>>,
+    #[serde(default)]
+    expect: Option<ExpectFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultEntry {
+    kind: Spanned<String>,
+    object: Spanned<u64>,
+    #[serde(default)]
+    phase: Option<Spanned<String>>,
+    #[serde(default)]
+    fraction: Option<Spanned<f64>>,
+    #[serde(default)]
+    seconds: Option<Spanned<f64>>,
+    #[serde(default)]
+    file: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExpectFile {
+    #[serde(default)]
+    accuracy_min: Option<Spanned<f64>>,
+    #[serde(default)]
+    outcomes_recorded: Option<Spanned<String>>,
+}
+
+/// A scenario error: file, line, column and what (exit code 2 of the runner).
+pub type ScenarioError = ConfigError;
+
+/// The fault kinds a scenario may inject, and what each needs.
+pub const FAULT_KINDS: [&str; 14] = [
+    "kill_estimator",
+    "kill_driver",
+    "stall_driver",
+    "drop_samples",
+    "nan_samples",
+    "inf_samples",
+    "repeated_timestamps",
+    "backwards_timestamps",
+    "saturated_sensor",
+    "slip",
+    "stream_stops",
+    "unreachable_pick",
+    "policy_edit",
+    "none",
+];
+
+/// A validated scenario.
+#[derive(Debug)]
+pub struct Scenario {
+    pub name: String,
+    pub file: String,
+    pub config_path: String,
+    pub config: CellConfig,
+    /// The policy the run starts from (the runner works on a copy of it).
+    pub policy_path: String,
+    pub seed: u64,
+    /// Objects after repeats are expanded.
+    pub objects: usize,
+    pub faults: FaultPlan,
+    /// Minimum accuracy over the objects without an injected fault.
+    pub accuracy_min: Option<f64>,
+    /// Every object must have exactly one outcome (the default).
+    pub all_outcomes: bool,
+    /// The policy's reject bin (where a faulted object may go).
+    pub reject_bin: String,
+    /// Per object (in stream order), the bin it must land in, where the scenario says so.
+    pub expected_bins: Vec<Option<String>>,
+}
+
+/// The config the study mounted each arm/gripper pair with.
+pub fn default_config(gripper: Gripper) -> &'static str {
+    match gripper {
+        Gripper::Robotiq2F85 => "config/cell.yaml",
+        Gripper::OnRobotRg6 => "config/cell_ur10.yaml",
+        Gripper::RobotiqFt300 => "config/cell_ur10_ft300.yaml",
+    }
+}
+
+impl Scenario {
+    /// Parses and validates `text` (from `file`); `read` reads the files it names (config,
+    /// policy, policy edits, the material library at `materials`).
+    pub fn load(
+        text: &str,
+        file: &str,
+        materials: &str,
+        read: &dyn Fn(&str) -> Result<String, String>,
+    ) -> Result<Scenario, ScenarioError> {
+        let raw: ScenarioFile = serde_saphyr::from_str(text).map_err(|e| yaml_error(file, &e))?;
+        let at = |loc: &Location, message: String| ConfigError {
+            file: file.to_string(),
+            line: loc.line(),
+            column: loc.column(),
+            message,
+        };
+        let gripper = Gripper::from_name(&raw.gripper.value).ok_or_else(|| {
+            at(
+                &raw.gripper.referenced,
+                format!(
+                    "gripper: unknown gripper '{}' (robotiq_2f85, onrobot_rg6, robotiq_ft300)",
+                    raw.gripper.value
+                ),
+            )
+        })?;
+        if gripper.arm().name() != raw.arm.value {
+            return Err(at(
+                &raw.arm.referenced,
+                format!(
+                    "arm: {} carries the {}, not '{}'",
+                    gripper.arm().name(),
+                    gripper.name(),
+                    raw.arm.value
+                ),
+            ));
+        }
+        let (config_path, config_loc) = match &raw.config {
+            Some(c) => (c.value.clone(), c.referenced),
+            None => (default_config(gripper).to_string(), raw.gripper.referenced),
+        };
+        let config_text =
+            read(&config_path).map_err(|e| at(&config_loc, format!("config: {e}")))?;
+        // A bad config (an unreachable bin, say) is reported in its own file and line.
+        let config = CellConfig::from_yaml_str(&config_text, &config_path)?;
+        if config.gripper != gripper {
+            return Err(at(
+                &config_loc,
+                format!(
+                    "config: {config_path} has the {}, the scenario asks for the {}",
+                    config.gripper.name(),
+                    gripper.name()
+                ),
+            ));
+        }
+        let (policy_path, policy_loc) = match &raw.policy {
+            Some(p) => (p.value.clone(), p.referenced),
+            None => (config.policy.clone(), config_loc),
+        };
+        let policy_text =
+            read(&policy_path).map_err(|e| at(&policy_loc, format!("policy: {e}")))?;
+        let policy = Policy::from_yaml_str(&policy_text)
+            .map_err(|e| at(&policy_loc, format!("policy: {policy_path}: {e}")))?;
+        let classes: Vec<String> = policy
+            .class_ids()
+            .map(str::to_string)
+            .chain(["unknown".to_string()])
+            .collect();
+        let library_text = read(materials).map_err(|e| at(&raw.objects.referenced, e))?;
+        let library = MaterialLibrary::from_yaml_str(&library_text)
+            .map_err(|e| at(&raw.objects.referenced, format!("{materials}: {e}")))?;
+        let objects =
+            resolve(&raw.objects.value, &library, Some(&classes)).map_err(|e| ConfigError {
+                file: file.to_string(),
+                line: e.line,
+                column: e.column,
+                message: e.message,
+            })?;
+        let mut expected_bins = Vec::with_capacity(objects.len());
+        for entry in &raw.objects.value {
+            if let Some(bin) = &entry.bin {
+                if !config.base_from_bins.contains_key(&bin.value) {
+                    return Err(at(
+                        &bin.referenced,
+                        format!("bin: '{}' is not a bin of {config_path}", bin.value),
+                    ));
+                }
+            }
+            let repeat = entry.repeat.as_ref().map_or(1, |r| r.value);
+            expected_bins.extend(std::iter::repeat_n(
+                entry.bin.as_ref().map(|b| b.value.clone()),
+                repeat,
+            ));
+        }
+        if objects.is_empty() {
+            return Err(at(
+                &raw.objects.referenced,
+                "objects: the list is empty".to_string(),
+            ));
+        }
+        let mut faults = FaultPlan::new();
+        for entry in &raw.faults {
+            let f = &entry.value;
+            let object = f.object.value;
+            if object >= objects.len() as u64 {
+                return Err(at(
+                    &f.object.referenced,
+                    format!(
+                        "object: {object} is past the last object ({})",
+                        objects.len() - 1
+                    ),
+                ));
+            }
+            let fault = to_fault(f, &at, read)?;
+            faults.entry(object).or_default().push(fault);
+        }
+        let expect = raw.expect;
+        let accuracy_min = match expect.as_ref().and_then(|e| e.accuracy_min.as_ref()) {
+            Some(a) if !(0.0..=1.0).contains(&a.value) => {
+                return Err(at(
+                    &a.referenced,
+                    format!("accuracy_min: must be in 0..=1, got {}", a.value),
+                ))
+            }
+            other => other.map(|a| a.value),
+        };
+        let all_outcomes = match expect.as_ref().and_then(|e| e.outcomes_recorded.as_ref()) {
+            Some(o) if o.value != "all" => {
+                return Err(at(
+                    &o.referenced,
+                    format!("outcomes_recorded: only 'all' is known, got '{}'", o.value),
+                ))
+            }
+            _ => true,
+        };
+        Ok(Scenario {
+            name: raw.name.value,
+            file: file.to_string(),
+            config_path,
+            config,
+            policy_path,
+            seed: raw.seed.unwrap_or(1),
+            objects: objects.len(),
+            faults,
+            accuracy_min,
+            all_outcomes,
+            reject_bin: policy.reject_bin().to_string(),
+            expected_bins,
+        })
+    }
+
+    /// The failed expectations of a finished run (empty: the scenario passed).
+    pub fn check(&self, outcomes: &[Outcome]) -> Vec<String> {
+        let mut failures = Vec::new();
+        let by_id: BTreeMap<u64, Vec<&Outcome>> =
+            outcomes.iter().fold(BTreeMap::new(), |mut m, o| {
+                m.entry(o.object_id).or_default().push(o);
+                m
+            });
+        if self.all_outcomes {
+            for id in 0..self.objects as u64 {
+                match by_id.get(&id).map_or(0, Vec::len) {
+                    1 => {}
+                    0 => failures.push(format!("outcomes_recorded: object {id} has no outcome")),
+                    n => failures.push(format!("outcomes_recorded: object {id} has {n} outcomes")),
+                }
+            }
+            if let Some(extra) = by_id.keys().find(|id| **id >= self.objects as u64) {
+                failures.push(format!(
+                    "outcomes_recorded: object {extra} is not in the scenario"
+                ));
+            }
+        }
+        let clean: Vec<&Outcome> = outcomes
+            .iter()
+            .filter(|o| !self.faults.contains_key(&o.object_id))
+            .collect();
+        let with_truth: Vec<&&Outcome> = clean.iter().filter(|o| o.expected.is_some()).collect();
+        if let Some(min) = self.accuracy_min {
+            let correct = with_truth.iter().filter(|o| o.class == o.expected).count();
+            let accuracy = if with_truth.is_empty() {
+                1.0
+            } else {
+                correct as f64 / with_truth.len() as f64
+            };
+            if accuracy < min {
+                failures.push(format!(
+                    "accuracy_min: {accuracy:.3} over {} objects without faults, below {min}",
+                    with_truth.len()
+                ));
+                for o in with_truth.iter().filter(|o| o.class != o.expected) {
+                    failures.push(format!("  {}", describe(o)));
+                }
+            }
+        }
+        for o in outcomes {
+            let want = self
+                .expected_bins
+                .get(o.object_id as usize)
+                .and_then(Option::as_ref);
+            if let Some(bin) = want.filter(|b| o.bin.as_ref() != Some(*b)) {
+                failures.push(format!(
+                    "bin: object {} must land in {bin}: {}",
+                    o.object_id,
+                    describe(o)
+                ));
+            }
+        }
+        // A faulted object is sorted right after its re-squeeze, or rejected with a reason:
+        // never a made-up estimate in a material bin.
+        for (id, kinds) in &self.faults {
+            let only_policy = kinds.iter().all(|k| matches!(k, Fault::PolicyEdit { .. }));
+            let Some(o) = by_id.get(id).and_then(|v| v.first()) else {
+                continue;
+            };
+            if only_policy {
+                continue;
+            }
+            let sorted = o.class.is_some() && o.class == o.expected;
+            let rejected =
+                o.reason.is_some() && o.bin.as_deref().is_none_or(|b| b == self.reject_bin);
+            if !(sorted || rejected) {
+                failures.push(format!(
+                    "fault on object {id}: neither sorted right nor rejected with a reason: {}",
+                    describe(o)
+                ));
+            }
+        }
+        failures
+    }
+}
+
+fn describe(o: &Outcome) -> String {
+    let e = o.estimate.clone().unwrap_or_default();
+    let num = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
+    format!(
+        "object {} ({}): expected {}, got class {} in bin {} (reason: {}; K {} Pa, eta {} Pa s, n {})",
+        o.object_id,
+        o.material,
+        o.expected.as_deref().unwrap_or("-"),
+        o.class.as_deref().unwrap_or("-"),
+        o.bin.as_deref().unwrap_or("-"),
+        o.reason.as_deref().unwrap_or("none"),
+        num(e.k_pa),
+        num(e.eta_pa_s),
+        num(e.n),
+    )
+}
+
+fn to_fault(
+    f: &FaultEntry,
+    at: &dyn Fn(&Location, String) -> ConfigError,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<Fault, ConfigError> {
+    let kind = f.kind.value.as_str();
+    let need = |v: &Option<Spanned<f64>>,
+                key: &str,
+                ok: &dyn Fn(f64) -> bool|
+     -> Result<f64, ConfigError> {
+        match v {
+            Some(x) if ok(x.value) => Ok(x.value),
+            Some(x) => Err(at(
+                &x.referenced,
+                format!("{key}: {} is out of range for {kind}", x.value),
+            )),
+            None => Err(at(&f.kind.referenced, format!("{kind} needs `{key}`"))),
+        }
+    };
+    let stream = |flags: u32| Fault::Stream {
+        flags,
+        param: f64::NAN,
+    };
+    Ok(match kind {
+        "kill_estimator" => {
+            if let Some(p) = &f.phase {
+                if p.value != "squeezing" {
+                    return Err(at(
+                        &p.referenced,
+                        format!(
+                            "phase: kill_estimator supports 'squeezing', got '{}'",
+                            p.value
+                        ),
+                    ));
+                }
+            }
+            Fault::KillEstimator
+        }
+        "kill_driver" => Fault::KillDriver,
+        "stall_driver" => Fault::StallDriver {
+            seconds: need(&f.seconds, "seconds", &|s| (0.0..=60.0).contains(&s))?,
+        },
+        "drop_samples" => Fault::Stream {
+            flags: fault::DROP_SAMPLES,
+            param: need(&f.fraction, "fraction", &|x| (0.0..=1.0).contains(&x))?,
+        },
+        "nan_samples" => stream(fault::NAN_SAMPLES),
+        "inf_samples" => stream(fault::INF_SAMPLES),
+        "repeated_timestamps" => stream(fault::REPEAT_TIME),
+        "backwards_timestamps" => stream(fault::BACKWARDS_TIME),
+        "saturated_sensor" => stream(fault::SATURATE),
+        "slip" => stream(fault::SLIP),
+        "stream_stops" => stream(fault::STREAM_STOPS),
+        "unreachable_pick" => Fault::UnreachablePick,
+        "policy_edit" => {
+            let Some(file) = &f.file else {
+                return Err(at(
+                    &f.kind.referenced,
+                    "policy_edit needs `file`".to_string(),
+                ));
+            };
+            let text = read(&file.value).map_err(|e| at(&file.referenced, format!("file: {e}")))?;
+            Fault::PolicyEdit { text }
+        }
+        other => {
+            return Err(at(
+                &f.kind.referenced,
+                format!(
+                    "kind: unknown fault '{other}' (known: {})",
+                    FAULT_KINDS[..13].join(", ")
+                ),
+            ))
+        }
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    fn read(path: &str) -> Result<String, String> {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+        std::fs::read_to_string(format!("{root}/{path}")).map_err(|e| format!("{path}: {e}"))
+    }
+
+    fn load(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::load(text, "s.yaml", "config/materials.yaml", &read)
+    }
+
+    const BASE: &str = "name: t\narm: kinova_gen3\ngripper: robotiq_2f85\nseed: 3\nobjects:\n  - material: steel_can\n    expect: metal\n    repeat: 4\n";
+
+    #[test]
+    fn a_minimal_scenario_loads_with_the_default_config() {
+        let s = load(BASE).unwrap();
+        assert_eq!(
+            (s.objects, s.config_path.as_str(), s.seed),
+            (4, "config/cell.yaml", 3)
+        );
+        assert!(s.all_outcomes && s.faults.is_empty());
+    }
+
+    #[test]
+    fn faults_map_to_objects_and_bad_ones_name_their_line() {
+        let text = format!("{BASE}faults:\n  - {{kind: nan_samples, object: 1}}\n  - {{kind: stall_driver, object: 2, seconds: 3}}\n");
+        let s = load(&text).unwrap();
+        assert!(matches!(
+            s.faults[&1][..],
+            [Fault::Stream {
+                flags: fault::NAN_SAMPLES,
+                ..
+            }]
+        ));
+        assert_eq!(s.faults[&2], vec![Fault::StallDriver { seconds: 3.0 }]);
+        let bad = format!("{BASE}faults:\n  - {{kind: melt, object: 1}}\n");
+        let e = load(&bad).unwrap_err();
+        assert_eq!(e.line, 10, "{e}");
+        assert!(e.message.contains("unknown fault 'melt'"), "{e}");
+        let bad = format!("{BASE}faults:\n  - {{kind: slip, object: 9}}\n");
+        assert!(load(&bad)
+            .unwrap_err()
+            .message
+            .contains("past the last object"));
+    }
+
+    #[test]
+    fn unknown_material_class_and_arm_are_refused_with_their_line() {
+        let e = load(&BASE.replace("steel_can", "unobtainium")).unwrap_err();
+        assert_eq!(e.line, 6, "{e}");
+        let e = load(&BASE.replace("expect: metal", "expect: glass")).unwrap_err();
+        assert_eq!(e.line, 7, "{e}");
+        let e = load(&BASE.replace("arm: kinova_gen3", "arm: ur10")).unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        let e = load(&format!("{BASE}colour: red\n")).unwrap_err();
+        assert!(e.message.contains("colour"), "{e}");
+    }
+}

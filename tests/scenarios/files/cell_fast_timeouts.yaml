@@ -1,0 +1,33 @@
+# A test cell: config/cell.yaml with short wall-clock timeouts, so that fault scenarios time out
+# fast (a squeeze here takes milliseconds of wall time).
+cell: fast1                      # cell name: isolates this cell's iceoryx2 services from others
+arm: kinova_gen3                 # kinova_gen3 | ur10
+gripper: robotiq_2f85            # robotiq_2f85 (Gen3) | onrobot_rg6, robotiq_ft300 (UR10)
+policy: policies/recycling.yaml  # class ranges; edit while the line runs, it reloads per object
+
+squeeze:
+  speed_mm_s: 1.6                # the study's slowest, best-estimating speed (0.68 % on the 2F-85)
+  target_strain: 0.8             # stop the compression at this strain ...
+  force_limit_n: 50              # ... or at this force, whichever comes first
+
+poses:
+  pick: {position_m: [0.45, 0.0, 0.10], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
+  approach_height_m: 0.15        # the arm comes down on the object from this far above
+  bins:
+    paper:     {position_m: [0.10, 0.50, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
+    plastic:   {position_m: [-0.20, 0.45, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
+    metal:     {position_m: [0.10, -0.50, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
+    too_stiff: {position_m: [-0.20, -0.45, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
+    reject:    {position_m: [-0.40, 0.0, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
+
+timeouts:                        # wall-clock seconds: a dead or stalled process is caught by these
+  object_s: 10
+  pick_s: 5
+  squeeze_s: 1
+  estimate_s: 1
+  place_s: 5
+  node_start_s: 10
+
+service_prefix: sortcell         # iceoryx2 services are <prefix>/<cell>/<arm>/<topic>
+journal: out/fast1/journal.jsonl # one JSON line per object; a restarted run continues it
+out_dir: out/fast1               # summary and plots
