@@ -13,10 +13,10 @@
 //! sample of [`CONFIRM_SAMPLES`] consecutive samples above the threshold (the threshold is frozen
 //! at the first of them), so a single noise spike is not a contact. Contact is lost at the first
 //! sample of [`CONFIRM_SAMPLES`] consecutive samples at or below that threshold, or of a shorter
-//! such run that reaches the end of the recording, but only once the force has been above
-//! twice the contact margin (`mean + 2 (threshold - mean)`): right after contact a slowly rising,
-//! quantised force (a large `n` read through the 2F-85's current) hovers around the threshold,
-//! and its dips are not a release.
+//! such run that reaches the end of the recording; a run is confirmed only while the jaws are
+//! opening (the gap at least [`OPENING_MM`] above its smallest value since contact). During the
+//! compression a slowly rising, quantised force (a large `n` read through the 2F-85's 10 mA
+//! current counts) falls back to the baseline between counts, and those dips are not a release.
 //!
 //! The OnRobot RG6 reports a sample only when its force threshold is reached, so every RG6
 //! sample is in contact: contact is sample 0 and is never lost.
@@ -31,6 +31,9 @@ pub const CONFIRM_SAMPLES: usize = 3;
 pub const CONTACT_SIGMAS: f64 = 4.0;
 /// Smallest threshold above the baseline mean (N).
 pub const CONTACT_FLOOR_N: f64 = 0.1;
+/// How far the gap must have reopened above its smallest value for a loss of contact to count
+/// (mm; above the 2F-85's 0.33 mm position counts and the width noise).
+pub const OPENING_MM: f64 = 1.0;
 
 /// The samples in contact: indices `contact..end` (0-based, `end` exclusive).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,12 +49,12 @@ enum State {
     /// Looking for contact; `run` = (first index, frozen threshold, length) of a run above it.
     FreeAir { run: Option<(usize, f64, usize)> },
     /// In contact since `contact`; `below` = (first index, length) of a run at or below;
-    /// `armed` once the force has risen past twice the contact margin (loss is possible).
+    /// `min_width_mm` the smallest gap since contact.
     InContact {
         contact: usize,
         threshold_n: Option<f64>,
         below: Option<(usize, usize)>,
-        armed: bool,
+        min_width_mm: f64,
     },
     /// Contact lost at `end`.
     Lost {
@@ -89,7 +92,7 @@ impl ContactTracker {
                 contact: 0,
                 threshold_n: None,
                 below: None,
-                armed: false,
+                min_width_mm: f64::INFINITY,
             }
         } else {
             State::FreeAir { run: None }
@@ -103,8 +106,8 @@ impl ContactTracker {
         }
     }
 
-    /// Feeds the next sample's force (N).
-    pub fn push(&mut self, force_n: f64) -> Option<ContactEvent> {
+    /// Feeds the next sample's force (N) and jaw gap (mm).
+    pub fn push(&mut self, force_n: f64, width_mm: f64) -> Option<ContactEvent> {
         let index = self.pushed;
         self.pushed += 1;
         match self.state {
@@ -127,7 +130,7 @@ impl ContactTracker {
                             contact: start,
                             threshold_n: Some(thr),
                             below: None,
-                            armed: false,
+                            min_width_mm: width_mm,
                         };
                         Some(ContactEvent::Contact { contact: start })
                     }
@@ -141,17 +144,18 @@ impl ContactTracker {
                 contact,
                 threshold_n: Some(thr),
                 below,
-                armed,
+                min_width_mm,
             } => {
-                let armed = armed || force_n > 2.0 * thr - self.baseline_mean;
-                let below = if armed && force_n <= thr {
+                let min_width_mm = min_width_mm.min(width_mm);
+                let opening = width_mm >= min_width_mm + OPENING_MM;
+                let below = if force_n <= thr {
                     let (start, len) = below.unwrap_or((index, 0));
                     Some((start, len + 1))
                 } else {
                     None
                 };
                 match below {
-                    Some((start, len)) if len >= CONFIRM_SAMPLES => {
+                    Some((start, len)) if len >= CONFIRM_SAMPLES && opening => {
                         self.state = State::Lost {
                             contact,
                             end: start,
@@ -164,7 +168,7 @@ impl ContactTracker {
                             contact,
                             threshold_n: Some(thr),
                             below,
-                            armed,
+                            min_width_mm,
                         };
                         None
                     }
@@ -237,10 +241,14 @@ impl ContactTracker {
 }
 
 /// Runs the tracker over a whole series of forces.
-pub fn detect_contact(forces_n: &[f64], always_in_contact: bool) -> Option<ContactSpan> {
+pub fn detect_contact(
+    forces_n: &[f64],
+    widths_mm: &[f64],
+    always_in_contact: bool,
+) -> Option<ContactSpan> {
     let mut tracker = ContactTracker::new(always_in_contact);
-    for &f in forces_n {
-        tracker.push(f);
+    for (&f, &w) in forces_n.iter().zip(widths_mm) {
+        tracker.push(f, w);
         if tracker.is_lost() {
             break;
         }
@@ -253,12 +261,31 @@ pub fn detect_contact(forces_n: &[f64], always_in_contact: bool) -> Option<Conta
 mod tests {
     use super::*;
 
+    /// Gaps of a squeeze for these forces: closing 0.1 mm per sample up to the last sample above
+    /// zero force, then 2 mm open (past [`OPENING_MM`]).
+    fn widths(forces_n: &[f64]) -> Vec<f64> {
+        let last = forces_n.iter().rposition(|f| *f > 0.5).map_or(0, |i| i + 1);
+        (0..forces_n.len())
+            .map(|i| {
+                if i < last {
+                    50.0 - 0.1 * i as f64
+                } else {
+                    52.0 - 0.1 * last as f64
+                }
+            })
+            .collect()
+    }
+
+    fn detect(forces_n: &[f64], always_in_contact: bool) -> Option<ContactSpan> {
+        detect_contact(forces_n, &widths(forces_n), always_in_contact)
+    }
+
     #[test]
     fn step_is_found_at_its_first_sample() {
         let mut f = vec![0.0; 20];
         f.extend([1.0; 10]);
         f.extend([0.0; 10]);
-        let span = detect_contact(&f, false).unwrap();
+        let span = detect(&f, false).unwrap();
         assert_eq!((span.contact, span.end), (20, 30));
         assert_eq!(span.threshold_n, Some(CONTACT_FLOOR_N));
     }
@@ -273,7 +300,7 @@ mod tests {
         f[13] = -0.05;
         f.extend([0.15; 5]); // below 4 sigma; the spike stayed out of the baseline
         f.extend([3.0; 5]);
-        let span = detect_contact(&f, false).unwrap();
+        let span = detect(&f, false).unwrap();
         assert_eq!(span.contact, 35);
         assert_eq!(span.end, f.len());
         let thr = span.threshold_n.unwrap();
@@ -282,22 +309,22 @@ mod tests {
 
     #[test]
     fn no_rise_means_no_contact_and_short_tail_runs_end_contact() {
-        assert!(detect_contact(&[0.0; 50], false).is_none());
+        assert!(detect(&[0.0; 50], false).is_none());
         // Only two samples above: not confirmed.
         let mut f = vec![0.0; 10];
         f.extend([2.0, 2.0]);
-        assert!(detect_contact(&f, false).is_none());
+        assert!(detect(&f, false).is_none());
         // Contact, then the recording ends with one sample below the threshold.
         let mut f = vec![0.0; 10];
         f.extend([2.0; 6]);
         f.push(0.0);
-        let span = detect_contact(&f, false).unwrap();
+        let span = detect(&f, false).unwrap();
         assert_eq!((span.contact, span.end), (10, 16));
     }
 
     #[test]
     fn always_in_contact_devices_start_at_zero() {
-        let span = detect_contact(&[20.0, 21.0, 22.0, 0.0, 0.0, 0.0], true).unwrap();
+        let span = detect(&[20.0, 21.0, 22.0, 0.0, 0.0, 0.0], true).unwrap();
         assert_eq!((span.contact, span.end, span.threshold_n), (0, 6, None));
     }
 
@@ -305,8 +332,9 @@ mod tests {
     fn events_report_contact_and_loss() {
         let mut t = ContactTracker::new(false);
         let mut events = vec![];
-        for f in [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0] {
-            events.extend(t.push(f));
+        let f = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+        for (f, w) in f.iter().zip(widths(&f)) {
+            events.extend(t.push(*f, w));
         }
         assert_eq!(
             events,
@@ -316,5 +344,24 @@ mod tests {
             ]
         );
         assert_eq!(t.contact(), Some(5));
+    }
+
+    #[test]
+    fn dips_to_the_baseline_while_the_jaws_still_close_do_not_end_contact() {
+        // A force read in coarse counts: one count, back to zero, one count, ... while closing.
+        let mut f = vec![0.0; 20];
+        f.extend([
+            2.0, 2.0, 2.0, 0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 0.0, 0.0, 0.0, 4.0, 4.0, 4.0,
+        ]);
+        let closing: Vec<f64> = (0..f.len()).map(|i| 50.0 - 0.1 * i as f64).collect();
+        let span = detect_contact(&f, &closing, false).unwrap();
+        assert_eq!((span.contact, span.end), (20, f.len()));
+        // The same dips while the jaws open: contact is lost at the first of them.
+        let mut opening = closing.clone();
+        for w in opening.iter_mut().skip(23) {
+            *w += 3.0;
+        }
+        let span = detect_contact(&f, &opening, false).unwrap();
+        assert_eq!((span.contact, span.end), (20, 23));
     }
 }

@@ -191,7 +191,8 @@ pub fn estimate(
         .iter()
         .map(|s| opts.device.effort_to_force_n(s.effort))
         .collect();
-    let span = contact::detect_contact(&forces_n, !opts.device.has_rate())
+    let widths_mm: Vec<f64> = samples.iter().map(|s| s.width_mm).collect();
+    let span = contact::detect_contact(&forces_n, &widths_mm, !opts.device.has_rate())
         .ok_or(EstimateError::NoContact)?;
     Ok(estimate_curve(
         samples,

@@ -100,7 +100,7 @@ impl OnlineEstimator {
         let force_n = self.opts.device.effort_to_force_n(sample.effort);
         self.samples.push(sample);
         self.forces_n.push(force_n);
-        self.tracker.push(force_n);
+        self.tracker.push(force_n, sample.width_mm);
         match (self.state.as_mut(), self.tracker.contact()) {
             // Contact just confirmed (or the device is always in contact): catch up from it.
             (None, Some(contact)) => {
