@@ -80,7 +80,7 @@ classes:
     description: paper and cardboard
     match:
       - hc_k_pa: {min: 9000, max: 26000}     # boxes 13106-15569; below 9000 is unknown (foam?)
-        hc_eta_pa_s: {min: 8000}             # high damping, like cartons (bottles <= 6500)
+        hc_eta_pa_s: {min: 12500}            # high damping, like cartons (bottles <= 11000)
         hc_n: {min: 0.15, max: 0.58}         # 0.30-0.46; cartons start at 0.61 (midpoint 0.595)
 
   - id: plastic
@@ -90,11 +90,14 @@ classes:
     match:
       # Box 0, bottles: very low damping and a large exponent.
       - hc_k_pa: {min: 9000, max: 26000}     # 17711-19898
-        hc_eta_pa_s: {max: 6500}             # 1278-1979; paper and cartons >= 8000 (midpoint 7237)
+        # 1278-1979 in the table; but the 2F-85's 10 mA counts make the big bottle's estimated eta
+        # noisy: up to 7,600 Pa s over 1,000 simulated squeezes (paper and cartons measured
+        # >= 18,300). 11000 / 12500 sit around their geometric midpoint, 11,800.
+        hc_eta_pa_s: {max: 11000}
         hc_n: {min: 1.4}                     # 2.55-5.40
       # Box 1, beverage cartons: paper-like K and eta, but n well above paper's.
       - hc_k_pa: {min: 9000, max: 26000}     # 16893
-        hc_eta_pa_s: {min: 8000}             # 28056
+        hc_eta_pa_s: {min: 12500}            # 28056
         hc_n: {min: 0.61, max: 1.4}          # 0.77; 1.4 = geometric midpoint to small_bottle 2.55
 
   - id: metal

@@ -131,7 +131,10 @@ fn invalid_scenarios_are_refused_with_file_line_and_column() {
             let out = run(&args);
             assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
             let err = stderr(&out);
-            let first = err.lines().find(|l| l.contains(".yaml:")).unwrap_or_default();
+            let first = err
+                .lines()
+                .find(|l| l.contains(".yaml:"))
+                .unwrap_or_default();
             let mut parts = first.splitn(4, ':');
             let (file_part, line, column) = (parts.next(), parts.next(), parts.next());
             assert!(file_part.is_some_and(|f| f.ends_with(".yaml")), "{first}");
