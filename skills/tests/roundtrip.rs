@@ -71,3 +71,76 @@ fn waste_materials_on_the_2f85_at_1_6_mm_s_give_back_their_k_within_5_percent() 
 fn big_bottle_on_the_2f85_at_1_6_mm_s_gives_back_its_k_within_5_percent() {
     check_k_within_5_percent(&["big_bottle"]);
 }
+
+/// Mean linear modulus (Pa) of `material` over a few grasps on `device`.
+fn mean_linear_modulus(
+    name: &str,
+    device: Device,
+    speed_mm_s: f64,
+    force_limit_n: f64,
+) -> Option<f64> {
+    let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+    let m = lib.get(name).unwrap();
+    let stop = robots::device::gripper::StopCondition {
+        target_strain: Some(0.8),
+        force_limit_n: Some(force_limit_n),
+    };
+    let cmd = SqueezeCommand {
+        speed_mm_s,
+        stop,
+        thickness_mm: Some(m.thickness_mm),
+    };
+    let mut moduli = Vec::new();
+    for seed in 0..3 {
+        let object = SimObject::grasp(m, seed);
+        let area_mm2 = object.contact_area_mm2(device.default_pad_area_mm2());
+        let (device, samples, _) =
+            simulate_object_squeeze(object, device, &cmd, Some(seed + 7)).ok()?;
+        let opts = EstimateOptions {
+            thickness_mm: Some(m.thickness_mm),
+            contact_area_mm2: Some(area_mm2),
+            ..EstimateOptions::new(device)
+        };
+        moduli.push(estimate(&samples, &opts).ok()?.linear_modulus_pa?);
+    }
+    Some(moduli.iter().sum::<f64>() / moduli.len() as f64)
+}
+
+/// The study's ordering of the mixed set by linear modulus (DESIGN.md section 5), as groups from
+/// stiffest to softest; within a group the order is not fixed.
+const MIXED_SET_ORDER: [&[&str]; 4] = [
+    &["kinova_cube"],
+    &["rp50080", "rl5045"],
+    &["v4515", "rp30048", "nf2140"],
+    &["rp1725", "blue_die"],
+];
+
+fn check_ordering(device: Device, speed_mm_s: f64, force_limit_n: f64) {
+    let mut previous_min = f64::INFINITY;
+    for group in MIXED_SET_ORDER {
+        let moduli: Vec<(&str, f64)> = group
+            .iter()
+            .map(|n| {
+                (
+                    *n,
+                    mean_linear_modulus(n, device, speed_mm_s, force_limit_n)
+                        .unwrap_or_else(|| panic!("{n}: no linear modulus on {device:?}")),
+                )
+            })
+            .collect();
+        let max = moduli.iter().map(|m| m.1).fold(f64::NEG_INFINITY, f64::max);
+        assert!(max < previous_min, "{device:?}: group {moduli:?} is not below the stiffer group (min {previous_min:.0} Pa)");
+        previous_min = moduli.iter().map(|m| m.1).fold(f64::INFINITY, f64::min);
+    }
+}
+
+#[test]
+fn the_ft300_orders_the_mixed_set_like_the_study() {
+    check_ordering(Device::RobotiqFt300, 30.0, 250.0);
+}
+
+#[test]
+#[ignore = "known gap: the simulated RG6's first threshold (25 N raw, 19.6 N) is above what the soft foams push back with before 80 % strain, so they report no samples"]
+fn the_rg6_orders_the_mixed_set_like_the_study() {
+    check_ordering(Device::OnRobotRg6, 1.6, 110.0);
+}
