@@ -1,7 +1,7 @@
 # sortcell cell configuration: UR10 (CB3) with an OnRobot RG6 on a Robotiq FT300.
 # The RG6 closes in 1 mm steps up to a raised force threshold: it gives elasticity only (no strain
-# rate, so no eta): use policies/recycling_rg6.yaml. Set `gripper: robotiq_ft300` (and
-# policies/recycling.yaml) to press objects against the table with the FT300 instead.
+# rate, so no eta): use policies/recycling_rg6.yaml. To press objects against the table with the
+# FT300 instead, use config/cell_ur10_ft300.yaml (its own policy and force limit).
 # Poses are TCP poses (`rg6_tcp`, fingers closed) in `base_link`; see config/cell.yaml.
 
 cell: line2
@@ -10,7 +10,7 @@ gripper: onrobot_rg6             # onrobot_rg6 | robotiq_ft300
 policy: policies/recycling_rg6.yaml
 
 squeeze:
-  speed_mm_s: 30                 # FT300 pressing speed; the RG6 steps 1 mm regardless
+  speed_mm_s: 30                 # the RG6 steps 1 mm regardless of speed
   target_strain: 0.8
   force_limit_n: 100
 
