@@ -95,6 +95,13 @@ fn every_scenario_file_passes() {
         assert_eq!(v["passed"], true, "{}: {}", relative(file), v["failures"]);
         assert_eq!(v["scenario"], file.file_stem().unwrap().to_str().unwrap());
         assert!(v["failures"].as_array().unwrap().is_empty());
+        if file.ends_with("fault-kill-estimator.yaml") {
+            // The supervisor restarted the killed estimator after removing its dead node.
+            assert!(
+                log.contains("cleaned stale iceoryx2 resources") && log.contains("removed=1"),
+                "{tail}"
+            );
+        }
     }
 }
 

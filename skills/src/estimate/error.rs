@@ -38,6 +38,16 @@ pub enum EstimateError {
         value: f64,
         full_scale: f64,
     },
+    #[error(
+        "dropped samples: {gaps} of {intervals} sample intervals are longer than {ratio}x the \
+         typical period (the first after sample {index})"
+    )]
+    DroppedSamples {
+        index: usize,
+        gaps: usize,
+        intervals: usize,
+        ratio: f64,
+    },
     #[error("no contact: the force never rose clearly above the free-air baseline")]
     NoContact,
     #[error("invalid option {name}: {reason}")]
@@ -50,7 +60,8 @@ impl EstimateError {
         match self {
             EstimateError::NonFinite { index, .. }
             | EstimateError::NonMonotonicTime { index, .. }
-            | EstimateError::Saturated { index, .. } => Some(*index),
+            | EstimateError::Saturated { index, .. }
+            | EstimateError::DroppedSamples { index, .. } => Some(*index),
             _ => None,
         }
     }
@@ -96,6 +107,40 @@ pub fn check_sample(
     }
 }
 
+/// An interval longer than this many typical (median) periods is a gap in the stream.
+pub const GAP_RATIO: f64 = 1.5;
+/// More gaps than this fraction of the intervals means the stream lost samples.
+pub const MAX_GAP_FRACTION: f64 = 0.02;
+
+/// Checks that a continuously sampled stream has not lost samples: devices that stream at a
+/// fixed period (2F-85, FT300, calibrated force) may show an odd late sample, but more than
+/// [`MAX_GAP_FRACTION`] of intervals above [`GAP_RATIO`] median periods means dropped samples.
+/// The RG6 reports only when a threshold is reached, so its intervals are irregular by design.
+pub fn check_sampling(samples: &[RawSample], device: Device) -> Result<(), EstimateError> {
+    if !device.has_rate() || samples.len() < 3 {
+        return Ok(());
+    }
+    let intervals: Vec<f64> = samples
+        .windows(2)
+        .map(|w| w[1].time_s - w[0].time_s)
+        .collect();
+    let mut sorted = intervals.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let long = |dt: &f64| *dt > GAP_RATIO * median;
+    let gaps = intervals.iter().filter(|dt| long(dt)).count();
+    if gaps as f64 > MAX_GAP_FRACTION * intervals.len() as f64 {
+        let index = intervals.iter().position(long).unwrap_or(0);
+        return Err(EstimateError::DroppedSamples {
+            index,
+            gaps,
+            intervals: intervals.len(),
+            ratio: GAP_RATIO,
+        });
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
@@ -108,6 +153,31 @@ mod tests {
         assert!(e.to_string().contains("saturated"), "{e}");
         assert!(check_sample(5, &s(0.1, 50.0, 0.99), None, Device::Robotiq2F85).is_ok());
         assert!(check_sample(5, &s(0.1, 50.0, 1.0), None, Device::Force).is_ok());
+    }
+
+    #[test]
+    fn a_stream_that_lost_samples_is_refused_and_an_odd_late_one_is_not() {
+        let times: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+        let stream = |keep: &dyn Fn(usize) -> bool| -> Vec<RawSample> {
+            times
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| keep(*i))
+                .map(|(_, t)| s(*t, 50.0, 0.0))
+                .collect()
+        };
+        assert!(check_sampling(&stream(&|_| true), Device::Force).is_ok());
+        // One sample missing: a late sample, not a lossy stream.
+        assert!(check_sampling(&stream(&|i| i != 50), Device::Force).is_ok());
+        // Every third sample from 30 on missing.
+        let lossy = stream(&|i| i < 30 || i % 3 != 0);
+        let e = check_sampling(&lossy, Device::Robotiq2F85).unwrap_err();
+        assert!(
+            matches!(e, EstimateError::DroppedSamples { index: 29, .. }),
+            "{e}"
+        );
+        // The RG6 samples only at its thresholds: irregular intervals are normal.
+        assert!(check_sampling(&lossy, Device::OnRobotRg6).is_ok());
     }
 
     fn s(time_s: f64, width_mm: f64, effort: f64) -> RawSample {

@@ -35,7 +35,7 @@ mod tests;
 use robots::device::{contact_area_mm2, Device, RawSample};
 use serde::Serialize;
 
-pub use error::{check_sample, EstimateError, MIN_SAMPLES};
+pub use error::{check_sample, check_sampling, EstimateError, MIN_SAMPLES};
 pub use hunt_crossley::HuntCrossley;
 pub use hysteresis::{eta_from_hysteresis, HysteresisSqueeze, HysteresisViscosity};
 pub use kelvin_voigt::KelvinVoigt;
@@ -187,6 +187,7 @@ pub fn estimate(
             min: MIN_SAMPLES,
         });
     }
+    check_sampling(samples, opts.device)?;
     let forces_n: Vec<f64> = samples
         .iter()
         .map(|s| opts.device.effort_to_force_n(s.effort))

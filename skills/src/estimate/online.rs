@@ -15,7 +15,9 @@ use robots::device::RawSample;
 
 use super::contact::ContactTracker;
 use super::ols::LineSums;
-use super::{check_sample, estimate_curve, EstimateError, EstimateOptions, MaterialEstimate};
+use super::{
+    check_sample, check_sampling, estimate_curve, EstimateError, EstimateOptions, MaterialEstimate,
+};
 use super::{MIN_FIT_SAMPLES, MIN_SAMPLES, MIN_STRAIN_SPAN};
 
 /// Opening beyond the narrowest gap that marks the running phase as release (mm): several
@@ -177,6 +179,7 @@ impl OnlineEstimator {
                 min: MIN_SAMPLES,
             });
         }
+        check_sampling(&self.samples, self.opts.device)?;
         let span = self.tracker.span().ok_or(EstimateError::NoContact)?;
         Ok(estimate_curve(
             &self.samples,
