@@ -340,7 +340,13 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
         &y,
         "Hunt-Crossley K [Pa]",
         "Hunt-Crossley eta [Pa s]",
-        &format!("K-eta plane ({} objects)", plotted.len()),
+        &match points.len() - plotted.len() {
+            0 => format!("K-eta plane ({} objects)", plotted.len()),
+            off => format!(
+                "K-eta plane ({} objects; {off} with eta <= 0 are off the log axis)",
+                plotted.len()
+            ),
+        },
     );
     for p in &plotted {
         let colour = colour_of(&classes, &p.class);
