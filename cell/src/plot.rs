@@ -472,8 +472,8 @@ mod tests {
             "one wrong point drawn as a cross"
         );
         assert!(
-            svg.contains("K-eta plane (2 objects)"),
-            "the NaN point is left out"
+            svg.contains("K-eta plane (2 objects; 1 with eta <= 0 are off the log axis)"),
+            "the NaN point is left out, and counted"
         );
     }
 }
