@@ -343,7 +343,7 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
         &match points.len() - plotted.len() {
             0 => format!("K-eta plane ({} objects)", plotted.len()),
             off => format!(
-                "K-eta plane ({} objects; {off} with eta <= 0 are off the log axis)",
+                "K-eta plane ({} objects; {off} without a positive K and eta are off the log axes)",
                 plotted.len()
             ),
         },
@@ -472,7 +472,9 @@ mod tests {
             "one wrong point drawn as a cross"
         );
         assert!(
-            svg.contains("K-eta plane (2 objects; 1 with eta <= 0 are off the log axis)"),
+            svg.contains(
+                "K-eta plane (2 objects; 1 without a positive K and eta are off the log axes)"
+            ),
             "the NaN point is left out, and counted"
         );
     }
