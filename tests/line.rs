@@ -111,8 +111,10 @@ fn wait_for_records(journal: &Path, n: usize, child: &mut std::process::Child) {
 }
 
 fn spawn_run(dir: &Path, cell: &str, extra: &[&str]) -> std::process::Child {
+    use std::os::unix::process::CommandExt;
     let journal = dir.join("journal.jsonl");
     sortcell()
+        .process_group(0) // its own group: a group signal reaches the run, not the test
         .args([
             "run",
             "--json",
@@ -266,4 +268,35 @@ fn a_killed_supervisor_restarted_on_the_same_journal_records_each_object_once() 
     );
     let summary: Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(summary["objects"], 200);
+}
+
+#[test]
+fn ctrl_c_finishes_the_object_in_the_cell_records_it_and_stops_the_nodes() {
+    let dir = scratch("ctrlc");
+    let cell = cell_name("ctrlc");
+    let journal = dir.join("journal.jsonl");
+    let mut child = spawn_run(&dir, &cell, &["--count", "5000", "--seed", "4"]);
+    wait_for_records(&journal, 20, &mut child);
+    // As a terminal's Ctrl-C does: SIGINT to the whole process group (supervisor and nodes).
+    let group = format!("-{}", child.id());
+    let status = std::process::Command::new("kill")
+        .args(["-INT", "--", &group])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (status, out, log) = finish(child, &dir, &cell);
+    assert!(status.success(), "{log}");
+    let ids = journal_ids(&journal);
+    assert!(ids.len() >= 20 && ids.len() < 5000, "{}", ids.len());
+    assert_eq!(
+        ids,
+        (0..ids.len() as u64).collect::<Vec<_>>(),
+        "one record per object, none lost"
+    );
+    let summary: Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(summary["objects"], ids.len());
+    assert!(
+        log.contains("driver shuts down"),
+        "the driver was stopped: {log}"
+    );
 }

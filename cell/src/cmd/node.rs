@@ -55,6 +55,9 @@ pub enum Command {
 }
 
 pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
+    // Ctrl-C in a terminal reaches the whole process group: the supervisor decides when its
+    // nodes stop (it finishes the object in the cell first), so a node ignores SIGINT/SIGTERM.
+    ctrlc::set_handler(|| {}).context("ignoring SIGINT")?;
     match command {
         Command::Driver {
             common,
