@@ -95,6 +95,13 @@ fn every_scenario_file_passes() {
         assert_eq!(v["passed"], true, "{}: {}", relative(file), v["failures"]);
         assert_eq!(v["scenario"], file.file_stem().unwrap().to_str().unwrap());
         assert!(v["failures"].as_array().unwrap().is_empty());
+        if file.ends_with("fault-kill-supervisor.yaml") {
+            // The killed supervisor's node was left dead; the restarted line went on past it.
+            assert!(
+                log.contains("nodes of the killed run") && log.contains("dead=1"),
+                "{tail}"
+            );
+        }
         if file.ends_with("fault-kill-estimator.yaml") {
             // The supervisor restarted the killed estimator after removing its dead node.
             assert!(

@@ -84,6 +84,7 @@ pub type ScenarioError = ConfigError;
 /// The fault kinds a scenario may inject, and what each needs.
 pub const FAULT_KINDS: [&str; 14] = [
     "kill_estimator",
+    "kill_supervisor",
     "kill_driver",
     "stall_driver",
     "drop_samples",
@@ -96,7 +97,6 @@ pub const FAULT_KINDS: [&str; 14] = [
     "stream_stops",
     "unreachable_pick",
     "policy_edit",
-    "none",
 ];
 
 /// A validated scenario.
@@ -418,6 +418,7 @@ fn to_fault(
             Fault::KillEstimator
         }
         "kill_driver" => Fault::KillDriver,
+        "kill_supervisor" => Fault::KillSupervisor,
         "stall_driver" => Fault::StallDriver {
             seconds: need(&f.seconds, "seconds", &|s| (0.0..=60.0).contains(&s))?,
         },
@@ -448,7 +449,7 @@ fn to_fault(
                 &f.kind.referenced,
                 format!(
                     "kind: unknown fault '{other}' (known: {})",
-                    FAULT_KINDS[..13].join(", ")
+                    FAULT_KINDS.join(", ")
                 ),
             ))
         }

@@ -22,7 +22,7 @@ use sortcell::config::CellConfig;
 use sortcell::ipc::SkillCommand;
 use sortcell::ipc::{cleanup_stale, open_node, IpcConfig, NodeKind, Receiver, Sender};
 use sortcell::line::arm_service_name;
-use sortcell::line::cell::{run_loop, FaultPlan, Inputs, IpcCell, PolicyParser};
+use sortcell::line::cell::{run_loop, Fault, FaultPlan, Inputs, IpcCell, PolicyParser};
 use sortcell::line::objects::{resolve, ObjectEntry};
 use sortcell::line::summary::Summary;
 use sortcell::line::supervisor::Supervisor;
@@ -380,6 +380,77 @@ pub fn print_report(
     Ok(())
 }
 
+/// Set in the child run of a `kill_supervisor` scenario (the leg that gets killed).
+const FIRST_LEG_ENV: &str = "SORTCELL_SCENARIO_FIRST_LEG";
+
+/// Runs the scenario in a child `sortcell` until its supervisor is SIGKILLed, then waits until
+/// its orphaned nodes have exited (they notice within half a second), so the restarted line
+/// meets only their stale resources.
+fn run_first_leg(
+    file: &str,
+    cell: &str,
+    journal: &str,
+    out_dir: &Path,
+    scenario: &Scenario,
+) -> anyhow::Result<()> {
+    use std::os::unix::process::ExitStatusExt;
+    let exe = std::env::current_exe().context("locating the sortcell executable")?;
+    let out = out_dir.display().to_string();
+    let mut child = std::process::Command::new(exe)
+        .args([
+            "run",
+            "--json",
+            "--scenario",
+            file,
+            "--cell",
+            cell,
+            "--journal",
+            journal,
+            "--out",
+            &out,
+        ])
+        .env(FIRST_LEG_ENV, "1")
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .context("starting the first leg of the scenario")?;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!("the first leg of {file} did not end in 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    if status.signal() != Some(9) {
+        bail!("the first leg of {file} was to be SIGKILLed, but ended with {status}");
+    }
+    tracing::warn!("supervisor killed: restarting the line on {journal}");
+    let ipc = IpcConfig::with_prefix(
+        &scenario.config.service_prefix,
+        cell,
+        arm_service_name(scenario.config.arm),
+    )?;
+    let census = sortcell::ipc::node_census(&ipc)?;
+    tracing::warn!(
+        alive = census.alive,
+        dead = census.dead,
+        "nodes of the killed run"
+    );
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while sortcell::ipc::node_census(&ipc)?.alive > 0 {
+        if Instant::now() > deadline {
+            bail!("the killed run's nodes are still alive after 10 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Ok(())
+}
+
 /// Reads a file named in a scenario (relative to the working directory).
 pub fn read_text(path: &str) -> Result<String, String> {
     std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))
@@ -427,6 +498,25 @@ fn run_scenario(args: &Args, file: &str) -> anyhow::Result<ExitCode> {
         .clone()
         .unwrap_or_else(|| out_dir.join("journal.jsonl").display().to_string());
     let policy_path = policy_copy.display().to_string();
+    let cell = args
+        .cell
+        .clone()
+        .unwrap_or_else(|| format!("s{}", std::process::id()));
+    let kills_supervisor = scenario
+        .faults
+        .values()
+        .flatten()
+        .any(|f| *f == Fault::KillSupervisor);
+    let first_leg = std::env::var_os(FIRST_LEG_ENV).is_some();
+    let mut faults = scenario.faults.clone();
+    if kills_supervisor && !first_leg {
+        // The supervisor dies in a child run of this scenario; this process then restarts the
+        // line on the same journal, as an operator would.
+        run_first_leg(file, &cell, &journal, &out_dir, &scenario)?;
+        faults
+            .values_mut()
+            .for_each(|v| v.retain(|f| *f != Fault::KillSupervisor));
+    }
     let plan = RunPlan {
         args: Args {
             config: scenario.config_path.clone(),
@@ -434,18 +524,14 @@ fn run_scenario(args: &Args, file: &str) -> anyhow::Result<ExitCode> {
             objects: Some(file.to_string()),
             count: scenario.objects,
             seed: scenario.seed,
-            cell: Some(
-                args.cell
-                    .clone()
-                    .unwrap_or_else(|| format!("s{}", std::process::id())),
-            ),
+            cell: Some(cell),
             journal: Some(journal),
             out: Some(out_dir.display().to_string()),
-            fresh: true,
+            fresh: !kills_supervisor || first_leg,
             scenario: None,
             ..args.clone()
         },
-        faults: scenario.faults.clone(),
+        faults,
         policy_path,
         config: scenario.config.clone(),
         config_path: scenario.config_path.clone(),

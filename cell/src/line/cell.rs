@@ -54,6 +54,8 @@ pub enum Fault {
     PolicyEdit { text: String },
     /// The object's pick pose cannot be reached (it lies off the belt).
     UnreachablePick,
+    /// The supervisor (this process) is SIGKILLed right after the object's first squeeze starts.
+    KillSupervisor,
 }
 
 /// The faults of a run, by object id.
@@ -362,7 +364,7 @@ impl CellContext for IpcCell {
                     flags |= f;
                     param = *p;
                 }
-                Fault::PolicyEdit { .. } | Fault::UnreachablePick => {}
+                Fault::PolicyEdit { .. } | Fault::UnreachablePick | Fault::KillSupervisor => {}
             }
         }
         self.send(arrival.object_id, CommandKind::Squeeze, |c| {
@@ -373,6 +375,13 @@ impl CellContext for IpcCell {
             c.faults = flags;
             c.fault_param = param;
         });
+        if faults.contains(&Fault::KillSupervisor) {
+            tracing::warn!(
+                object = arrival.object_id,
+                "fault injection: SIGKILL the supervisor mid-squeeze"
+            );
+            kill_process(std::process::id());
+        }
     }
 
     fn classify(&mut self, estimate: &Estimate) -> Classification {
