@@ -46,6 +46,13 @@ impl Gripper {
         Gripper::ALL.into_iter().find(|g| g.name() == name)
     }
 
+    /// [`Gripper::from_name`], or the `gripper:` error message naming the known ones.
+    pub fn parse(name: &str) -> Result<Gripper, String> {
+        Gripper::from_name(name).ok_or_else(|| {
+            format!("gripper: unknown gripper '{name}' (robotiq_2f85, onrobot_rg6, robotiq_ft300)")
+        })
+    }
+
     /// The device whose recordings the estimator receives.
     pub fn device(self) -> Device {
         match self {
@@ -189,15 +196,8 @@ impl CellConfig {
                 format!("arm: unknown arm '{}' (kinova_gen3, ur10)", raw.arm.value),
             )
         })?;
-        let gripper = Gripper::from_name(&raw.gripper.value).ok_or_else(|| {
-            at(
-                &raw.gripper.referenced,
-                format!(
-                    "gripper: unknown gripper '{}' (robotiq_2f85, onrobot_rg6, robotiq_ft300)",
-                    raw.gripper.value
-                ),
-            )
-        })?;
+        let gripper =
+            Gripper::parse(&raw.gripper.value).map_err(|m| at(&raw.gripper.referenced, m))?;
         if gripper.arm() != arm {
             return Err(at(
                 &raw.gripper.referenced,

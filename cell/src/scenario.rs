@@ -147,15 +147,8 @@ impl Scenario {
             column: loc.column(),
             message,
         };
-        let gripper = Gripper::from_name(&raw.gripper.value).ok_or_else(|| {
-            at(
-                &raw.gripper.referenced,
-                format!(
-                    "gripper: unknown gripper '{}' (robotiq_2f85, onrobot_rg6, robotiq_ft300)",
-                    raw.gripper.value
-                ),
-            )
-        })?;
+        let gripper =
+            Gripper::parse(&raw.gripper.value).map_err(|m| at(&raw.gripper.referenced, m))?;
         if gripper.arm().name() != raw.arm.value {
             return Err(at(
                 &raw.arm.referenced,
