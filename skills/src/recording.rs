@@ -97,39 +97,12 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
     let mut last_line = 1;
     for (index, line) in lines.enumerate() {
         let line_no = index + 2;
-        let line = line.trim();
+        let line = line.trim_ascii();
         if line.is_empty() {
             continue;
         }
         last_line = line_no;
-        let mut values = [0.0; 3];
-        let mut count = 0;
-        for cell in line.split(',') {
-            if count < 3 {
-                let cell = cell.trim();
-                let value: f64 = cell.parse().map_err(|_| RecordingError::NotNumeric {
-                    line: line_no,
-                    column: names[count],
-                    cell: cell.to_string(),
-                })?;
-                if !value.is_finite() {
-                    return Err(RecordingError::NotFinite {
-                        line: line_no,
-                        column: names[count],
-                        value: cell.to_string(),
-                    });
-                }
-                values[count] = value;
-            }
-            count += 1;
-        }
-        if count != 3 {
-            return Err(RecordingError::CellCount {
-                line: line_no,
-                found: count,
-            });
-        }
-        let [time_s, width_mm, effort] = values;
+        let [time_s, width_mm, effort] = parse_row(line, line_no, &names)?;
         if let Some(previous) = samples.last().map(|s: &RawSample| s.time_s) {
             if time_s <= previous {
                 return Err(RecordingError::NonMonotonicTime {
@@ -153,6 +126,119 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
         });
     }
     Ok(Recording { column, samples })
+}
+
+/// The three finite numbers of one data row (already trimmed, not empty).
+fn parse_row(
+    line: &str,
+    line_no: usize,
+    names: &[&'static str; 3],
+) -> Result<[f64; 3], RecordingError> {
+    let bytes = line.as_bytes();
+    let mut values = [0.0; 3];
+    let mut count = 0;
+    let mut start = 0;
+    loop {
+        // A plain decimal ending at a comma or the line's end needs no further look.
+        let (fast, end) = match fast_decimal(&bytes[start..]) {
+            Some((value, len)) if matches!(bytes.get(start + len), None | Some(b',')) => {
+                (Some(value), start + len)
+            }
+            _ => {
+                let comma = bytes[start..].iter().position(|&b| b == b',');
+                (None, comma.map_or(bytes.len(), |p| start + p))
+            }
+        };
+        if let Some(slot) = values.get_mut(count) {
+            let cell = || line[start..end].trim_ascii();
+            let value = match fast {
+                Some(value) => value,
+                None => parse_cell(cell()).ok_or_else(|| RecordingError::NotNumeric {
+                    line: line_no,
+                    column: names[count],
+                    cell: cell().to_string(),
+                })?,
+            };
+            if !value.is_finite() {
+                return Err(RecordingError::NotFinite {
+                    line: line_no,
+                    column: names[count],
+                    value: cell().to_string(),
+                });
+            }
+            *slot = value;
+        }
+        count += 1;
+        if end >= bytes.len() {
+            break;
+        }
+        start = end + 1;
+    }
+    if count != 3 {
+        return Err(RecordingError::CellCount {
+            line: line_no,
+            found: count,
+        });
+    }
+    Ok(values)
+}
+
+/// Parses one cell exactly as `str::parse::<f64>` does: [`fast_decimal`] when the whole cell is
+/// a plain decimal, else the standard parser.
+fn parse_cell(cell: &str) -> Option<f64> {
+    match fast_decimal(cell.as_bytes()) {
+        Some((value, len)) if len == cell.len() => Some(value),
+        _ => cell.parse().ok(),
+    }
+}
+
+/// The plain decimal at the start of `bytes` and its length in bytes, when Clinger's fast path
+/// gives it exactly: an optional sign, at least one digit, at most 15 significant digits and at
+/// most 22 after the point, no exponent. The digits then form an integer `m < 10^15 < 2^53`
+/// and `10^f` is exact in `f64` for `f <= 22`, so `m / 10^f` is one correctly rounded division,
+/// the value the standard parser returns for the same text. `None` otherwise (the caller
+/// falls back to the standard parser).
+fn fast_decimal(bytes: &[u8]) -> Option<(f64, usize)> {
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    let (negative, mut len) = match bytes.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
+    };
+    let mut mantissa: u64 = 0;
+    let mut significant = 0;
+    let mut fraction: Option<usize> = None;
+    let mut any_digit = false;
+    while let Some(&b) = bytes.get(len) {
+        match b {
+            b'0'..=b'9' => {
+                any_digit = true;
+                if mantissa != 0 || b != b'0' {
+                    significant += 1;
+                    if significant > 15 {
+                        return None;
+                    }
+                }
+                mantissa = mantissa * 10 + u64::from(b - b'0');
+                if let Some(f) = fraction.as_mut() {
+                    *f += 1;
+                }
+            }
+            b'.' if fraction.is_none() => fraction = Some(0),
+            b'e' | b'E' => return None,
+            _ => break,
+        }
+        len += 1;
+    }
+    let scale = *POW10.get(fraction.unwrap_or(0))?;
+    if !any_digit {
+        return None;
+    }
+    let value = mantissa as f64 / scale;
+    Some((if negative { -value } else { value }, len))
 }
 
 /// Writes a recording in the CSV schema; `column` is `force_n` or `current_a`.
@@ -245,5 +331,72 @@ mod tests {
             "{err}"
         );
         assert_eq!(parse_csv("").unwrap_err(), RecordingError::Empty);
+    }
+
+    #[test]
+    fn numbers_parse_like_the_standard_parser() {
+        for cell in [
+            "0",
+            "-0",
+            "+1.5",
+            "12.",
+            ".5",
+            "0.000001",
+            "123456789012345",
+            "1234567890123456",
+            "0.1234567890123456789",
+            "1e3",
+            "-2.5E-3",
+            "NaN",
+            "inf",
+            "-infinity",
+            "",
+            ".",
+            "-",
+            "1.2.3",
+            "1,5",
+            "0x10",
+            " 1",
+            "00000000000000000001.5",
+        ] {
+            let fast = parse_cell(cell);
+            let std = cell.parse::<f64>().ok();
+            assert_eq!(
+                fast.map(f64::to_bits),
+                std.map(f64::to_bits),
+                "'{cell}': {fast:?} vs {std:?}"
+            );
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn decimals_parse_bit_identically(
+            int in 0u64..10_000_000,
+            frac in 0u64..100_000_000_000,
+            frac_digits in 0usize..12,
+            negative: bool,
+        ) {
+            let frac = frac % 10u64.pow(frac_digits as u32);
+            let sign = if negative { "-" } else { "" };
+            let cell = if frac_digits == 0 {
+                format!("{sign}{int}")
+            } else {
+                format!("{sign}{int}.{frac:0width$}", width = frac_digits)
+            };
+            let std: f64 = cell.parse().unwrap();
+            proptest::prop_assert_eq!(parse_cell(&cell).map(f64::to_bits), Some(std.to_bits()), "{}", cell);
+        }
+
+        #[test]
+        fn written_recordings_parse_back_bit_identically(values in proptest::collection::vec(-1e4f64..1e4, 3)) {
+            for decimals in [0usize, 4, 6, 9] {
+                for v in &values {
+                    let cell = format!("{v:.decimals$}");
+                    let std: f64 = cell.parse().unwrap();
+                    proptest::prop_assert_eq!(parse_cell(&cell).map(f64::to_bits), Some(std.to_bits()), "{}", cell);
+                }
+            }
+        }
     }
 }

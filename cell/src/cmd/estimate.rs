@@ -1,12 +1,14 @@
 //! `sortcell estimate FILE...`: one JSON line per squeeze recording.
 //!
-//! Files are read one at a time into one reused buffer and each result is written as soon as
-//! it is known, so thousands of files stream in constant memory in one process. A bad file
+//! Files are estimated in chunks of [`CHUNK_FILES`] on every core (each thread reads into its
+//! own reused buffer) and each chunk's results are written in the files' order before the next
+//! chunk starts, so thousands of files stream in bounded memory in one process. A bad file
 //! prints `{"file", "error"}` (naming the line where there is one) and the rest go on; the exit
 //! code is then 1.
 
 use std::io::{BufWriter, Read, Write};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{anyhow, bail, Context};
 use clap::Args as ClapArgs;
@@ -109,6 +111,80 @@ fn estimate_file(
     Ok(Value::Object(out))
 }
 
+/// Files estimated between two writes: bounds the results held in memory.
+const CHUNK_FILES: usize = 256;
+
+/// Reads and estimates one file: its output line, and whether it succeeded. `text` is the
+/// caller's reused read buffer.
+fn estimate_path(
+    file: &str,
+    text: &mut String,
+    base: &EstimateOptions,
+    forced: Option<Device>,
+    policy: Option<&Policy>,
+) -> (Value, bool) {
+    text.clear();
+    let read = if file == "-" {
+        std::io::stdin().lock().read_to_string(text).map(|_| ())
+    } else {
+        std::fs::File::open(file)
+            .and_then(|mut f| f.read_to_string(text))
+            .map(|_| ())
+    };
+    match read
+        .map_err(|e| format!("cannot read: {e}"))
+        .and_then(|()| estimate_file(text, base, forced, policy))
+    {
+        Ok(Value::Object(fields)) => {
+            let mut out = Map::new();
+            out.insert("file".into(), json!(file));
+            out.extend(fields);
+            (Value::Object(out), true)
+        }
+        Ok(other) => (other, true),
+        Err(error) => (json!({"file": file, "error": error}), false),
+    }
+}
+
+/// Estimates `files` on `workers` threads (each takes the next file not yet taken) and returns
+/// the results in the files' order.
+fn estimate_chunk(
+    files: &[String],
+    workers: usize,
+    base: &EstimateOptions,
+    forced: Option<Device>,
+    policy: Option<&Policy>,
+) -> Vec<(Value, bool)> {
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut text = String::new();
+        let mut done = Vec::new();
+        loop {
+            let index = next.fetch_add(1, Ordering::Relaxed);
+            let Some(file) = files.get(index) else {
+                return done;
+            };
+            done.push((index, estimate_path(file, &mut text, base, forced, policy)));
+        }
+    };
+    let mut results: Vec<(usize, (Value, bool))> = std::thread::scope(|scope| {
+        let helpers: Vec<_> = (1..workers.min(files.len()))
+            .map(|_| scope.spawn(work))
+            .collect();
+        let mut all = work();
+        for helper in helpers {
+            match helper.join() {
+                Ok(done) => all.extend(done),
+                // A panic in a helper is a bug; re-raise it rather than lose its files.
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+        all
+    });
+    results.sort_unstable_by_key(|(index, _)| *index);
+    results.into_iter().map(|(_, result)| result).collect()
+}
+
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let forced = match &args.device {
         Some(name) => Some(
@@ -134,37 +210,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let mut stdout = BufWriter::new(std::io::stdout().lock());
-    let mut text = String::new();
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut failed = false;
-    for file in &args.files {
-        text.clear();
-        let read = if file == "-" {
-            std::io::stdin()
-                .lock()
-                .read_to_string(&mut text)
-                .map(|_| ())
-        } else {
-            std::fs::File::open(file)
-                .and_then(|mut f| f.read_to_string(&mut text))
-                .map(|_| ())
-        };
-        let line = match read
-            .map_err(|e| format!("cannot read: {e}"))
-            .and_then(|()| estimate_file(&text, &base, forced, policy.as_ref()))
-        {
-            Ok(Value::Object(fields)) => {
-                let mut out = Map::new();
-                out.insert("file".into(), json!(file));
-                out.extend(fields);
-                Value::Object(out)
-            }
-            Ok(other) => other,
-            Err(error) => {
-                failed = true;
-                json!({"file": file, "error": error})
-            }
-        };
-        writeln!(stdout, "{line}")?;
+    for chunk in args.files.chunks(CHUNK_FILES) {
+        for (line, ok) in estimate_chunk(chunk, workers, &base, forced, policy.as_ref()) {
+            failed |= !ok;
+            writeln!(stdout, "{line}")?;
+        }
     }
     stdout.flush()?;
     Ok(if failed {

@@ -75,14 +75,14 @@ pub fn build_curve(
         .enumerate()
         .fold(0, |best, (i, &e)| if e > strain[best] { i } else { best });
     let rate = if opts.device.has_rate() {
-        width_rate(samples, peak + 1, opts)
+        width_rate(samples, contact..end, peak + 1, opts)
     } else {
         None
     };
     let (rate_per_s, guard, compression_speed_mm_s) = match rate {
         Some((dw_dt, window)) => {
-            let rate: Vec<f64> = dw_dt[contact..end].iter().map(|d| -d / l0_mm).collect();
-            let speed = -dw_dt[contact..=contact + peak].iter().sum::<f64>() / (peak + 1) as f64;
+            let rate: Vec<f64> = dw_dt.iter().map(|d| -d / l0_mm).collect();
+            let speed = -dw_dt[..=peak].iter().sum::<f64>() / (peak + 1) as f64;
             (Some(rate), window / 2, Some(speed))
         }
         None => (None, 0, None),
@@ -121,9 +121,11 @@ pub fn savgol_window(
     (window > opts.savgol_order).then_some(window)
 }
 
-/// `dw/dt` (mm/s) at every sample by the SG chain rule, and the window used.
+/// `dw/dt` (mm/s) at the samples of `range` by the SG chain rule (the windows reach into the
+/// whole recording), and the window used.
 fn width_rate(
     samples: &[RawSample],
+    range: std::ops::Range<usize>,
     compression_samples: usize,
     opts: &EstimateOptions,
 ) -> Option<(Vec<f64>, usize)> {
@@ -131,8 +133,10 @@ fn width_rate(
     let filter = SavGol::new(window, opts.savgol_order, 1).ok()?;
     let widths: Vec<f64> = samples.iter().map(|s| s.width_mm).collect();
     let times: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
-    let dw_di = filter.apply(&widths).ok()?;
-    let dt_di = filter.apply(&times).ok()?;
+    let mut dw_di = vec![0.0; range.len()];
+    let mut dt_di = vec![0.0; range.len()];
+    filter.apply_range(&widths, range.start, &mut dw_di).ok()?;
+    filter.apply_range(&times, range.start, &mut dt_di).ok()?;
     if dt_di.iter().any(|d| *d <= 0.0) {
         return None;
     }

@@ -125,8 +125,8 @@ pub fn check_sampling(samples: &[RawSample], device: Device) -> Result<(), Estim
         .map(|w| w[1].time_s - w[0].time_s)
         .collect();
     let mut sorted = intervals.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
+    let middle = sorted.len() / 2;
+    let median = *sorted.select_nth_unstable_by(middle, f64::total_cmp).1;
     let long = |dt: &f64| *dt > GAP_RATIO * median;
     let gaps = intervals.iter().filter(|dt| long(dt)).count();
     if gaps as f64 > MAX_GAP_FRACTION * intervals.len() as f64 {

@@ -87,29 +87,59 @@ impl SavGol {
 
     /// Filters `ys` into `out` (same length as `ys`).
     pub fn apply_into(&self, ys: &[f64], out: &mut [f64]) -> Result<(), SavGolError> {
+        if out.len() != ys.len() {
+            return Err(SavGolError::TooShort {
+                len: ys.len(),
+                window: self.window,
+            });
+        }
+        self.apply_range(ys, 0, out)
+    }
+
+    /// Filters the samples `first..first + out.len()` of `ys` into `out`; the windows still
+    /// reach into the whole series (the result equals that slice of [`SavGol::apply`]).
+    pub fn apply_range(
+        &self,
+        ys: &[f64],
+        first: usize,
+        out: &mut [f64],
+    ) -> Result<(), SavGolError> {
         let (n, m) = (ys.len(), self.window);
-        if n < m || out.len() != n {
+        if n < m || first + out.len() > n {
             return Err(SavGolError::TooShort { len: n, window: m });
         }
         let half = m / 2;
         let row = |j: usize| &self.weights[j * m..(j + 1) * m];
-        let dot = |w: &[f64], start: usize| -> f64 {
-            w.iter()
-                .zip(&ys[start..start + m])
-                .map(|(a, b)| a * b)
-                .sum()
-        };
-        for (i, o) in out.iter_mut().enumerate() {
+        for (i, o) in (first..).zip(out.iter_mut()) {
             *o = if i < half {
-                dot(row(i), 0)
+                dot(row(i), &ys[..m])
             } else if i + half >= n {
-                dot(row(i + m - n), n - m)
+                dot(row(i + m - n), &ys[n - m..])
             } else {
-                dot(row(half), i - half)
+                dot(row(half), &ys[i - half..i - half + m])
             };
         }
         Ok(())
     }
+}
+
+/// `sum a_i b_i` over equal-length slices, in four independent partial sums (the compiler may
+/// not reorder one floating-point sum, so a single accumulator runs at the add latency).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4
+        .remainder()
+        .iter()
+        .zip(b4.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in a4.zip(b4) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[cfg(test)]
@@ -214,6 +244,23 @@ mod tests {
                 let e = poly(&dc, i as f64 / n as f64) * per_index;
                 prop_assert!((o - e).abs() < 1e-9 * (1.0 + e.abs()), "i={i} {o} vs {e}");
             }
+        }
+
+        #[test]
+        fn a_range_is_that_slice_of_the_whole(
+            ys in proptest::collection::vec(-100.0f64..100.0, 11..60),
+            first_frac in 0.0f64..1.0,
+            len_frac in 0.0f64..1.0,
+        ) {
+            let f = SavGol::new(11, 2, 1).unwrap();
+            let whole = f.apply(&ys).unwrap();
+            let first = (first_frac * ys.len() as f64) as usize;
+            let len = (len_frac * (ys.len() - first) as f64) as usize;
+            let mut part = vec![0.0; len];
+            f.apply_range(&ys, first, &mut part).unwrap();
+            prop_assert_eq!(&part[..], &whole[first..first + len]);
+            let mut too_long = vec![0.0; ys.len() - first + 1];
+            prop_assert!(f.apply_range(&ys, first, &mut too_long).is_err());
         }
     }
 }
