@@ -84,8 +84,12 @@ const COLUMNS: [&str; 2] = ["time_s", "width_mm"];
 
 /// Parses one recording.
 pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
-    let mut lines = text.lines();
-    let header = lines.next().ok_or(RecordingError::Empty)?.trim();
+    let bytes = text.as_bytes();
+    let header_end = line_end(bytes, 0);
+    let header = text[..header_end].trim();
+    if header.is_empty() && header_end == bytes.len() {
+        return Err(RecordingError::Empty);
+    }
     let column = header
         .strip_prefix("time_s,width_mm,")
         .and_then(|rest| EffortColumn::from_name(rest.trim()))
@@ -95,14 +99,25 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
     let names = [COLUMNS[0], COLUMNS[1], column.name()];
     let mut samples = Vec::with_capacity(text.len() / 28);
     let mut last_line = 1;
-    for (index, line) in lines.enumerate() {
-        let line_no = index + 2;
-        let line = line.trim_ascii();
-        if line.is_empty() {
-            continue;
-        }
+    let mut pos = header_end + 1;
+    let mut line_no = 1;
+    while pos < bytes.len() {
+        line_no += 1;
+        let (values, next) = match fast_row(bytes, pos) {
+            Some(row) => row,
+            None => {
+                let end = line_end(bytes, pos);
+                let line = text[pos..end].trim_ascii();
+                if line.is_empty() {
+                    pos = end + 1;
+                    continue;
+                }
+                (parse_row(line, line_no, &names)?, end + 1)
+            }
+        };
+        pos = next;
         last_line = line_no;
-        let [time_s, width_mm, effort] = parse_row(line, line_no, &names)?;
+        let [time_s, width_mm, effort] = values;
         if let Some(previous) = samples.last().map(|s: &RawSample| s.time_s) {
             if time_s <= previous {
                 return Err(RecordingError::NonMonotonicTime {
@@ -126,6 +141,35 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
         });
     }
     Ok(Recording { column, samples })
+}
+
+/// Index of the `\n` that ends the line starting at `start`, or the text's length.
+fn line_end(bytes: &[u8], start: usize) -> usize {
+    bytes[start..]
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |p| start + p)
+}
+
+/// The common row, read in one pass: three plain decimals ([`fast_decimal`]) separated by
+/// commas and ended by `\n`, `\r\n` or the end of the text. Returns the values and the index
+/// after the row; `None` sends the line to the general path ([`parse_row`]).
+fn fast_row(bytes: &[u8], start: usize) -> Option<([f64; 3], usize)> {
+    let mut values = [0.0; 3];
+    let mut pos = start;
+    for (k, slot) in values.iter_mut().enumerate() {
+        let (value, len) = fast_decimal(bytes.get(pos..)?)?;
+        *slot = value;
+        pos += len;
+        let expected: &[u8] = if k < 2 { b"," } else { b"\n" };
+        match bytes.get(pos) {
+            None if k == 2 => return Some((values, pos)),
+            Some(b) if expected.contains(b) => pos += 1,
+            Some(b'\r') if k == 2 && bytes.get(pos + 1) == Some(&b'\n') => pos += 2,
+            _ => return None,
+        }
+    }
+    Some((values, pos))
 }
 
 /// The three finite numbers of one data row (already trimmed, not empty).
@@ -193,52 +237,41 @@ fn parse_cell(cell: &str) -> Option<f64> {
 }
 
 /// The plain decimal at the start of `bytes` and its length in bytes, when Clinger's fast path
-/// gives it exactly: an optional sign, at least one digit, at most 15 significant digits and at
-/// most 22 after the point, no exponent. The digits then form an integer `m < 10^15 < 2^53`
-/// and `10^f` is exact in `f64` for `f <= 22`, so `m / 10^f` is one correctly rounded division,
-/// the value the standard parser returns for the same text. `None` otherwise (the caller
-/// falls back to the standard parser).
+/// gives it exactly: an optional sign, digits with at most one point (at least one digit, at
+/// most 19 so the integer cannot overflow), no exponent, the digits as an integer
+/// `m <= 2^53` and at most 22 of them after the point. Then `m` and `10^f` are exact in `f64`
+/// and `m / 10^f` is one correctly rounded division: the value the standard parser returns for
+/// the same text. `None` otherwise (the caller falls back to the standard parser).
 fn fast_decimal(bytes: &[u8]) -> Option<(f64, usize)> {
     const POW10: [f64; 23] = [
         1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
         1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
     ];
-    let (negative, mut len) = match bytes.first() {
-        Some(b'-') => (true, 1),
-        Some(b'+') => (false, 1),
-        _ => (false, 0),
-    };
+    let negative = bytes.first() == Some(&b'-');
+    let mut pos = usize::from(negative || bytes.first() == Some(&b'+'));
     let mut mantissa: u64 = 0;
-    let mut significant = 0;
-    let mut fraction: Option<usize> = None;
-    let mut any_digit = false;
-    while let Some(&b) = bytes.get(len) {
-        match b {
-            b'0'..=b'9' => {
-                any_digit = true;
-                if mantissa != 0 || b != b'0' {
-                    significant += 1;
-                    if significant > 15 {
-                        return None;
-                    }
-                }
-                mantissa = mantissa * 10 + u64::from(b - b'0');
-                if let Some(f) = fraction.as_mut() {
-                    *f += 1;
-                }
-            }
-            b'.' if fraction.is_none() => fraction = Some(0),
-            b'e' | b'E' => return None,
-            _ => break,
+    let digits_from = |pos: &mut usize, mantissa: &mut u64| {
+        let first = *pos;
+        while let Some(&b) = bytes.get(*pos).filter(|b| b.is_ascii_digit()) {
+            *mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
+            *pos += 1;
         }
-        len += 1;
+        *pos - first
+    };
+    let int_digits = digits_from(&mut pos, &mut mantissa);
+    let mut frac_digits = 0;
+    if bytes.get(pos) == Some(&b'.') {
+        pos += 1;
+        frac_digits = digits_from(&mut pos, &mut mantissa);
     }
-    let scale = *POW10.get(fraction.unwrap_or(0))?;
-    if !any_digit {
+    let digits = int_digits + frac_digits;
+    let exact = digits > 0 && digits <= 19 && mantissa <= 1 << 53;
+    if !exact || matches!(bytes.get(pos), Some(b'e' | b'E')) {
         return None;
     }
-    let value = mantissa as f64 / scale;
-    Some((if negative { -value } else { value }, len))
+    // `mantissa <= 2^53` is exact as f64; `POW10[frac_digits]` exists for `frac_digits <= 22`.
+    let value = mantissa as f64 / *POW10.get(frac_digits)?;
+    Some((if negative { -value } else { value }, pos))
 }
 
 /// Writes a recording in the CSV schema; `column` is `force_n` or `current_a`.
