@@ -80,7 +80,7 @@ classes:
     description: paper and cardboard
     match:
       - hc_k_pa: {min: 9000, max: 26000}     # boxes 13106-15569; below 9000 is unknown (foam?)
-        hc_eta_pa_s: {min: 12500}            # high damping, like cartons (bottles <= 11000)
+        hc_eta_pa_s: {min: 12500}            # high damping, like cartons
         hc_n: {min: 0.15, max: 0.58}         # 0.30-0.46; cartons start at 0.61 (midpoint 0.595)
 
   - id: plastic
@@ -88,17 +88,16 @@ classes:
     priority: 2
     description: PET and plastic, beverage cartons included
     match:
-      # Box 0, bottles: very low damping and a large exponent.
+      # Box 0, bottles: a large exponent. The study's bottles also have very low damping
+      # (eta 1278-1979), but at 1.6 mm/s their eta times the strain rate is only about 0.2 % of K,
+      # too little to measure: estimated etas spread over +-10,000 Pa s. So eta is left out here
+      # and n alone separates bottles from paper and cartons.
       - hc_k_pa: {min: 9000, max: 26000}     # 17711-19898
-        # 1278-1979 in the table; but the 2F-85's 10 mA counts make the big bottle's estimated eta
-        # noisy: up to 7,600 Pa s over 1,000 simulated squeezes (paper and cartons measured
-        # >= 18,300). 11000 / 12500 sit around their geometric midpoint, 11,800.
-        hc_eta_pa_s: {max: 11000}
-        hc_n: {min: 1.4}                     # 2.55-5.40
+        hc_n: {min: 1.45}                    # 2.55-5.40; dead band 1.35-1.45 to cartons
       # Box 1, beverage cartons: paper-like K and eta, but n well above paper's.
       - hc_k_pa: {min: 9000, max: 26000}     # 16893
         hc_eta_pa_s: {min: 12500}            # 28056
-        hc_n: {min: 0.61, max: 1.4}          # 0.77; 1.4 = geometric midpoint to small_bottle 2.55
+        hc_n: {min: 0.61, max: 1.35}         # 0.77; the geometric midpoint to small_bottle 2.55 is 1.40
 
   - id: metal
     bin: metal

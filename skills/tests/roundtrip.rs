@@ -5,41 +5,58 @@
 use robots::device::gripper::SqueezeCommand;
 use robots::device::Device;
 use robots::sim::material::MaterialLibrary;
+use robots::sim::material::{HuntCrossley as HuntCrossleyParams, Law};
 use robots::sim::object::SimObject;
 use robots::sim::{simulate_object_squeeze, DEFAULT_STOP};
-use skills::estimate::{estimate, EstimateOptions};
+use skills::estimate::{estimate, EstimateOptions, HuntCrossley};
 
 const LIBRARY: &str = include_str!("../../config/materials.yaml");
 use robots::sim::conveyor::WASTE_SORTING_SET as WASTE;
 
-/// Mean Hunt-Crossley K over `grasps` grasps (each with its own spread and noise).
-fn mean_k(name: &str, device: Device, speed_mm_s: f64, grasps: u64) -> (f64, f64) {
+/// Squeezes `grasps` grasps of `name` (each with its own spread and noise): each grasp's own
+/// Hunt-Crossley parameters and the estimate's.
+fn squeeze_grasps(
+    name: &str,
+    device: Device,
+    speed_mm_s: f64,
+    grasps: u64,
+) -> Vec<(HuntCrossleyParams, HuntCrossley)> {
     let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
     let m = lib.get(name).unwrap();
-    let table_k = match m.law {
-        robots::sim::material::Law::HuntCrossley(hc) => hc.k_pa,
-        _ => panic!("{name} is not a Hunt-Crossley material"),
-    };
     let cmd = SqueezeCommand {
         speed_mm_s,
         stop: DEFAULT_STOP,
         thickness_mm: Some(m.thickness_mm),
     };
-    let mut sum = 0.0;
-    for seed in 0..grasps {
-        let object = SimObject::grasp(m, seed);
-        let area_mm2 = object.contact_area_mm2(device.default_pad_area_mm2());
-        let (device, samples, _) =
-            simulate_object_squeeze(object, device, &cmd, Some(seed + 100)).unwrap();
-        let opts = EstimateOptions {
-            thickness_mm: Some(m.thickness_mm),
-            contact_area_mm2: Some(area_mm2),
-            ..EstimateOptions::new(device)
-        };
-        let e = estimate(&samples, &opts).unwrap();
-        sum += e.hunt_crossley.expect("a Hunt-Crossley fit").k_pa;
-    }
-    (sum / grasps as f64, table_k)
+    (0..grasps)
+        .map(|seed| {
+            let object = SimObject::grasp(m, seed);
+            let Law::HuntCrossley(truth) = *object.law() else {
+                panic!("{name} is not a Hunt-Crossley material")
+            };
+            let area_mm2 = object.contact_area_mm2(device.default_pad_area_mm2());
+            let (device, samples, _) =
+                simulate_object_squeeze(object, device, &cmd, Some(seed + 100)).unwrap();
+            let opts = EstimateOptions {
+                thickness_mm: Some(m.thickness_mm),
+                contact_area_mm2: Some(area_mm2),
+                ..EstimateOptions::new(device)
+            };
+            let e = estimate(&samples, &opts).unwrap();
+            (truth, e.hunt_crossley.expect("a Hunt-Crossley fit"))
+        })
+        .collect()
+}
+
+/// Mean Hunt-Crossley K over `grasps` grasps, and the material's table K.
+fn mean_k(name: &str, device: Device, speed_mm_s: f64, grasps: u64) -> (f64, f64) {
+    let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+    let Law::HuntCrossley(table) = lib.get(name).unwrap().law else {
+        panic!("{name} is not a Hunt-Crossley material")
+    };
+    let fits = squeeze_grasps(name, device, speed_mm_s, grasps);
+    let sum: f64 = fits.iter().map(|(_, fit)| fit.k_pa).sum();
+    (sum / grasps as f64, table.k_pa)
 }
 
 fn check_k_within_5_percent(names: &[&str]) {
@@ -57,19 +74,29 @@ fn check_k_within_5_percent(names: &[&str]) {
 
 #[test]
 fn waste_materials_on_the_2f85_at_1_6_mm_s_give_back_their_k_within_5_percent() {
-    check_k_within_5_percent(
-        &WASTE
-            .iter()
-            .copied()
-            .filter(|n| *n != "big_bottle")
-            .collect::<Vec<_>>(),
-    );
+    // The big bottle (n = 5.4) spans two or three 10 mA current counts: this holds only with
+    // the current rebuilt from its steps (skills::estimate::dequantize).
+    check_k_within_5_percent(&WASTE);
 }
 
+/// The eta tolerance on 2F-85 current recordings at 1.6 mm/s: within 15 % wherever eta
+/// times the strain rate is at least 2 % of K (the paper and the carton: 4-5 %; the bottles
+/// are at 0.2 % and their eta is not measurable). The cans qualify but are left out: they are
+/// crushed past their elastic limit, which the Hunt-Crossley model does not describe.
 #[test]
-#[ignore = "known gap: big_bottle (n = 5.4) stays below a few 10 mA current counts until high strain; its mean K comes back about 34 % low"]
-fn big_bottle_on_the_2f85_at_1_6_mm_s_gives_back_its_k_within_5_percent() {
-    check_k_within_5_percent(&["big_bottle"]);
+fn damped_waste_materials_on_the_2f85_give_back_each_grasps_eta_within_15_percent() {
+    for name in ["small_box", "big_box", "carton"] {
+        for (truth, fit) in squeeze_grasps(name, Device::Robotiq2F85, 1.6, 12) {
+            let eta = fit.eta_pa_s.expect("an eta");
+            let error = (eta - truth.eta_pa_s).abs() / truth.eta_pa_s;
+            assert!(
+                error < 0.15,
+                "{name}: eta {eta:.0} vs {:.0} Pa s ({:.1} %)",
+                truth.eta_pa_s,
+                100.0 * error
+            );
+        }
+    }
 }
 
 /// Mean linear modulus (Pa) of `material` over a few grasps on `device`.

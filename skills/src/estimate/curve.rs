@@ -39,6 +39,9 @@ pub struct Curve {
     pub guard: usize,
     /// Mean jaw closing speed over the compression (mm/s), for devices with a rate.
     pub compression_speed_mm_s: Option<f64>,
+    /// Which samples' stress the readings pin down, where a quantised readout was rebuilt
+    /// ([`super::dequantize`]); the viscoelastic fits use only those. `None`: all.
+    pub pinned: Option<Vec<bool>>,
 }
 
 /// The samples of a viscoelastic fit: strain, stress and rate (if any), plus how many of them
@@ -98,6 +101,7 @@ pub fn build_curve(
         rate_per_s,
         guard,
         compression_speed_mm_s,
+        pinned: None,
     }
 }
 
@@ -157,8 +161,8 @@ impl Curve {
         self.strain.len() - self.peak - 1
     }
 
-    /// The viscoelastic fit samples: in contact, strain > 0, and (with a rate) farther than
-    /// `guard` samples from the peak.
+    /// The viscoelastic fit samples: in contact, strain > 0, pinned (if [`Curve::pinned`] says),
+    /// and (with a rate) farther than `guard` samples from the peak.
     pub fn fit_set(&self) -> FitSet {
         let mut set = FitSet {
             rate_per_s: self
@@ -168,7 +172,11 @@ impl Curve {
             ..FitSet::default()
         };
         for (i, (&e, &s)) in self.strain.iter().zip(&self.stress_pa).enumerate() {
-            if e <= 0.0 || (self.rate_per_s.is_some() && i.abs_diff(self.peak) <= self.guard) {
+            let unpinned = self.pinned.as_ref().is_some_and(|p| !p[i]);
+            if e <= 0.0
+                || unpinned
+                || (self.rate_per_s.is_some() && i.abs_diff(self.peak) <= self.guard)
+            {
                 continue;
             }
             set.strain.push(e);

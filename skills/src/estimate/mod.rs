@@ -2,6 +2,7 @@
 //!
 //! The study's method, one small module per step:
 //! - [`contact`]: contact detection (free-air baseline, threshold, confirmation), loss of contact.
+//! - [`dequantize`]: a reading in whole counts (the 2F-85 current) rebuilt from its steps.
 //! - [`curve`]: strain `(L0 - w)/L0`, stress `F/A`, strain rate from a Savitzky-Golay derivative.
 //! - [`savgol`]: Savitzky-Golay smoothing/derivatives (any odd window and order, fitted edges).
 //! - [`moduli`]: local moduli at 0/5/40/70 % strain (fixed window or the R² sweep), linear modulus.
@@ -17,6 +18,7 @@
 
 pub mod contact;
 pub mod curve;
+pub mod dequantize;
 pub mod error;
 pub mod hunt_crossley;
 pub mod hysteresis;
@@ -212,7 +214,22 @@ fn estimate_curve(
     end: usize,
     opts: &EstimateOptions,
 ) -> MaterialEstimate {
-    let curve = curve::build_curve(samples, forces_n, contact, end, opts);
+    let mut curve = curve::build_curve(samples, forces_n, contact, end, opts);
+    let rebuilt = rebuilt_forces_n(
+        samples,
+        contact..end,
+        (contact + curve.peak, curve.guard),
+        curve.l0_mm,
+        opts.device,
+    );
+    let mut curve_forces_n = forces_n[contact..end].to_vec();
+    if let Some(rebuilt) = rebuilt {
+        for (f, r) in curve_forces_n.iter_mut().zip(&rebuilt) {
+            *f = r.unwrap_or(*f);
+        }
+        curve.stress_pa = curve_forces_n.iter().map(|f| f / curve.area_m2).collect();
+        curve.pinned = Some(rebuilt.iter().map(Option::is_some).collect());
+    }
     let (comp_strain, comp_stress) = curve.compression();
     let linear = moduli::linear_modulus(comp_strain, comp_stress);
     let local = moduli::local_moduli(
@@ -231,7 +248,7 @@ fn estimate_curve(
     let hc = hunt_crossley::fit_hunt_crossley(&fit.strain, &fit.stress_pa, rate);
     let hysteresis = (curve.release_samples() >= 2).then(|| {
         let widths: Vec<f64> = samples[contact..end].iter().map(|s| s.width_mm).collect();
-        hysteresis::loop_energy_j(&widths, &forces_n[contact..end])
+        hysteresis::loop_energy_j(&widths, &curve_forces_n)
     });
     MaterialEstimate {
         samples: samples.len(),
@@ -254,6 +271,36 @@ fn estimate_curve(
         hunt_crossley: hc,
         hysteresis_energy_j: hysteresis,
     }
+}
+
+/// For a 2F-85 whose current is read in whole counts, the in-contact forces (`contact..end`)
+/// rebuilt from the current's steps along the strain where they pin it down ([`dequantize`],
+/// run over the whole recording so that the steps into and out of contact count). The curve's
+/// stress uses them (the readings elsewhere) and its viscoelastic fits only the pinned samples.
+/// `None` for other devices or currents off the count grid.
+fn rebuilt_forces_n(
+    samples: &[RawSample],
+    span: std::ops::Range<usize>,
+    (peak, guard): (usize, usize),
+    l0_mm: f64,
+    device: Device,
+) -> Option<Vec<Option<f64>>> {
+    if device != Device::Robotiq2F85 {
+        return None;
+    }
+    let step_a = robots::device::robotiq_2f85::CURRENT_RESOLUTION_A;
+    let currents: Vec<f64> = samples.iter().map(|s| s.effort).collect();
+    let counts = dequantize::as_counts(&currents, step_a)?;
+    let strain: Vec<f64> = samples
+        .iter()
+        .map(|s| (l0_mm - s.width_mm) / l0_mm)
+        .collect();
+    let mut forces_n = dequantize::dequantize(&strain, &counts, peak, guard, |c| {
+        device.effort_to_force_n(c * step_a)
+    });
+    forces_n.truncate(span.end);
+    forces_n.drain(..span.start);
+    Some(forces_n)
 }
 
 /// Range (max - min) of a series; 0 for an empty one.
