@@ -38,7 +38,7 @@ pub fn cell_name(tag: &str) -> String {
 
 /// `sortcell ARGS...` run from the repository root.
 pub fn sortcell() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_sortcell"));
+    let mut c = Command::new(env!("CARGO_BIN_EXE_sortcell-under-test"));
     c.current_dir(repo()).stdin(Stdio::null());
     c
 }

@@ -10,8 +10,11 @@
 //! - [`scenario`]: scripted scenario files: objects, faults, expectations.
 //! - [`plot`]: SVG figures of a run (stress/strain by class, the K-eta plane with class boxes).
 //!
-//! The `sortcell` binary (main.rs) wires these into processes and subcommands.
+//! - [`cli`] / [`cmd`]: the `sortcell` command line and one module per subcommand; the binary
+//!   (main.rs) is `cli::main`.
 
+pub mod cli;
+pub mod cmd;
 pub mod config;
 pub mod ipc;
 pub mod line;

@@ -5,9 +5,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Args as ClapArgs, Subcommand};
 
-use sortcell::config::CellConfig;
-use sortcell::ipc::IpcConfig;
-use sortcell::line::{self, arm_service_name, driver, estimator};
+use crate::config::CellConfig;
+use crate::ipc::IpcConfig;
+use crate::line::{self, arm_service_name, driver, estimator};
 
 use super::run::load_objects;
 
@@ -17,7 +17,7 @@ pub struct Common {
     #[arg(long)]
     cell: String,
     /// First segment of the service names (the driver takes it from its config).
-    #[arg(long, default_value = sortcell::ipc::names::DEFAULT_PREFIX)]
+    #[arg(long, default_value = crate::ipc::names::DEFAULT_PREFIX)]
     prefix: String,
     /// The supervisor's pid: the node exits when it is gone.
     #[arg(long)]

@@ -18,18 +18,18 @@ use robots::sim::material::{Material, MaterialLibrary};
 use serde::Deserialize;
 use skills::policy::Policy;
 
-use sortcell::config::CellConfig;
-use sortcell::ipc::SkillCommand;
-use sortcell::ipc::{cleanup_stale, open_node, IpcConfig, NodeKind, Receiver, Sender};
-use sortcell::line::arm_service_name;
-use sortcell::line::cell::{run_loop, Fault, FaultPlan, Inputs, IpcCell, PolicyParser};
-use sortcell::line::objects::{resolve, ObjectEntry};
-use sortcell::line::summary::Summary;
-use sortcell::line::supervisor::Supervisor;
-use sortcell::orchestrator::journal::read_outcomes;
-use sortcell::orchestrator::{Journal, MachineConfig, Orchestrator, PhaseTimeouts, PolicyWatcher};
-use sortcell::plot;
-use sortcell::scenario::Scenario;
+use crate::config::CellConfig;
+use crate::ipc::SkillCommand;
+use crate::ipc::{cleanup_stale, open_node, IpcConfig, NodeKind, Receiver, Sender};
+use crate::line::arm_service_name;
+use crate::line::cell::{run_loop, Fault, FaultPlan, Inputs, IpcCell, PolicyParser};
+use crate::line::objects::{resolve, ObjectEntry};
+use crate::line::summary::Summary;
+use crate::line::supervisor::Supervisor;
+use crate::orchestrator::journal::read_outcomes;
+use crate::orchestrator::{Journal, MachineConfig, Orchestrator, PhaseTimeouts, PolicyWatcher};
+use crate::plot;
+use crate::scenario::Scenario;
 
 #[derive(Debug, Clone, ClapArgs)]
 pub struct Args {
@@ -97,7 +97,7 @@ pub fn load_objects(
         Some(file) => {
             let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
             let list: ObjectsOnly = serde_saphyr::from_str(&text)
-                .map_err(|e| anyhow::anyhow!("{}", sortcell::config::yaml_error(file, &e)))?;
+                .map_err(|e| anyhow::anyhow!("{}", crate::config::yaml_error(file, &e)))?;
             resolve(&list.objects, &library, classes).map_err(|e| anyhow::anyhow!("{file}: {e}"))
         }
         None => Ok(waste_sorting_order(&library, count, seed)?),
@@ -148,7 +148,7 @@ impl RunPlan {
 #[derive(Debug)]
 pub struct RunReport {
     pub summary: Summary,
-    pub outcomes: Vec<sortcell::orchestrator::Outcome>,
+    pub outcomes: Vec<crate::orchestrator::Outcome>,
     pub out_dir: PathBuf,
 }
 
@@ -325,7 +325,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
 fn write_plots(
     out_dir: &Path,
     curves: &[plot::Curve],
-    outcomes: &[sortcell::orchestrator::Outcome],
+    outcomes: &[crate::orchestrator::Outcome],
     policy: &Policy,
 ) -> anyhow::Result<()> {
     std::fs::write(
@@ -435,14 +435,14 @@ fn run_first_leg(
         cell,
         arm_service_name(scenario.config.arm),
     )?;
-    let census = sortcell::ipc::node_census(&ipc)?;
+    let census = crate::ipc::node_census(&ipc)?;
     tracing::warn!(
         alive = census.alive,
         dead = census.dead,
         "nodes of the killed run"
     );
     let deadline = Instant::now() + Duration::from_secs(10);
-    while sortcell::ipc::node_census(&ipc)?.alive > 0 {
+    while crate::ipc::node_census(&ipc)?.alive > 0 {
         if Instant::now() > deadline {
             bail!("the killed run's nodes are still alive after 10 s");
         }

@@ -2,8 +2,8 @@
 
 use std::process::ExitCode;
 
+use crate::scenario::Scenario;
 use clap::Subcommand;
-use sortcell::scenario::Scenario;
 
 use super::run::read_text;
 

@@ -1,0 +1,77 @@
+//! The `sortcell` command line: the subcommands and their dispatch. The binary (main.rs) and the
+//! test wrapper in tests/ both call [`main`]. See README.md for every subcommand.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::cmd;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "sortcell",
+    version,
+    about = "Robotic waste-sorting cell: squeeze, estimate, classify, place"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Estimate elasticity and viscoelasticity from squeeze recordings (CSV), one JSON line each.
+    Estimate(cmd::estimate::Args),
+    /// Validate policies.
+    #[command(subcommand)]
+    Policy(cmd::policy::Command),
+    /// Kinematics of the cell's arms: forward, inverse, info.
+    #[command(subcommand)]
+    Robot(cmd::robot::Command),
+    /// The simulated devices: write a squeeze recording.
+    #[command(subcommand)]
+    Sim(cmd::sim::Command),
+    /// Run the mock recycling line on the simulated world and print the summary.
+    Run(cmd::run::Args),
+    /// Scripted scenarios: validate them (`run --scenario FILE` runs one).
+    #[command(subcommand)]
+    Scenario(cmd::scenario::Command),
+    /// The line's child processes (started by `run`).
+    #[command(subcommand, hide = true)]
+    Node(cmd::node::Command),
+}
+
+/// Parses the command line, runs the subcommand and returns its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging(matches!(cli.command, Command::Run(_) | Command::Node(_)));
+    let result = match cli.command {
+        Command::Estimate(args) => cmd::estimate::run(&args),
+        Command::Policy(command) => cmd::policy::run(&command),
+        Command::Robot(command) => cmd::robot::run(&command),
+        Command::Sim(command) => cmd::sim::run(&command),
+        Command::Run(args) => cmd::run::run(&args),
+        Command::Scenario(command) => cmd::scenario::run(&command),
+        Command::Node(command) => cmd::node::run(&command),
+    };
+    match result {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("sortcell: error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Logs go to stderr; `RUST_LOG` overrides the default level (info for the line, warn otherwise).
+fn init_logging(line: bool) {
+    // k logs every URDF link at info: keep it at warn.
+    let default = if line { "info,k=warn" } else { "warn" };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr)
+        .try_init();
+}
