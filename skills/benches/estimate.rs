@@ -3,6 +3,7 @@
 //!
 //! The squeeze is a Hunt-Crossley small box (DESIGN.md section 5) on a 2F-85-sized pad:
 //! 50 free-air samples, 200 compression, 200 release, 50 free air; 0.05 N and 0.01 mm noise.
+//! Also the same squeeze read in the 2F-85's 10 mA current counts.
 
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
@@ -68,6 +69,29 @@ fn batch_estimate(bencher: Bencher) {
     let samples = squeeze();
     let opts = options();
     // The benchmark must time a complete estimate, not an early error.
+    assert!(estimate(&samples, &opts)
+        .is_ok_and(|e| e.hunt_crossley.is_some_and(|h| h.eta_pa_s.is_some())));
+    bencher.bench(|| estimate(black_box(&samples), black_box(&opts)));
+}
+
+/// The same squeeze read as a Robotiq 2F-85 reads it: motor current in whole 10 mA counts, so
+/// the estimate also rebuilds the current from its steps (`estimate::dequantize`).
+#[divan::bench]
+fn batch_estimate_2f85_current(bencher: Bencher) {
+    let step_a = robots::device::robotiq_2f85::CURRENT_RESOLUTION_A;
+    let samples: Vec<RawSample> = squeeze()
+        .into_iter()
+        .map(|s| RawSample {
+            effort: (robots::device::robotiq_2f85::force_to_current_a(s.effort.max(0.0)) / step_a)
+                .round()
+                * step_a,
+            ..s
+        })
+        .collect();
+    let opts = EstimateOptions {
+        thickness_mm: Some(L0_MM),
+        ..EstimateOptions::new(Device::Robotiq2F85)
+    };
     assert!(estimate(&samples, &opts)
         .is_ok_and(|e| e.hunt_crossley.is_some_and(|h| h.eta_pa_s.is_some())));
     bencher.bench(|| estimate(black_box(&samples), black_box(&opts)));
