@@ -10,6 +10,7 @@ use nalgebra::{SMatrix, SVector};
 /// Normal equations of a least-squares problem at one parameter point.
 #[derive(Clone, Copy, Debug)]
 pub struct NormalEquations<const N: usize> {
+    /// `J^T J`, upper triangle only (row <= column; the matrix is symmetric).
     pub jtj: SMatrix<f64, N, N>,
     pub jtr: SVector<f64, N>,
     pub cost: f64,
@@ -29,10 +30,18 @@ impl<const N: usize> NormalEquations<N> {
     /// Adds one residual `r` with gradient `j` (d r / d params).
     #[inline]
     pub fn push(&mut self, r: f64, j: [f64; N]) {
-        let jv = SVector::<f64, N>::from(j);
-        self.jtj += jv * jv.transpose();
-        self.jtr += r * jv;
+        for a in 0..N {
+            self.jtr[a] += r * j[a];
+            for b in a..N {
+                self.jtj[(a, b)] += j[a] * j[b];
+            }
+        }
         self.cost += r * r;
+    }
+
+    /// `J^T J` in full (mirrors the upper triangle).
+    pub fn jtj_full(&self) -> SMatrix<f64, N, N> {
+        SMatrix::from_fn(|i, j| self.jtj[(i.min(j), i.max(j))])
     }
 }
 
@@ -68,7 +77,8 @@ pub fn levenberg_marquardt<const N: usize>(
     while iterations < max_iterations {
         iterations += 1;
         // Scaled problem: J_q = J diag(scale).
-        let jtj = SMatrix::<f64, N, N>::from_fn(|i, j| current.jtj[(i, j)] * scale[i] * scale[j]);
+        let full = current.jtj_full();
+        let jtj = SMatrix::<f64, N, N>::from_fn(|i, j| full[(i, j)] * scale[i] * scale[j]);
         let jtr = current.jtr.component_mul(&scale);
         let mut damped = jtj;
         for i in 0..N {
