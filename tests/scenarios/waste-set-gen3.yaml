@@ -15,6 +15,7 @@ objects:
   - {material: aluminium_can, expect: metal, repeat: 2}
   - {material: steel_can, expect: metal, repeat: 2}
   - {material: glass_jar, expect: too_stiff}
+  - {material: solid_block, expect: too_stiff}
   - material:                     # a material defined inline
       name: yogurt_cup
       hunt_crossley: {k_pa: 18500, eta_pa_s: 1500, n: 3.0}

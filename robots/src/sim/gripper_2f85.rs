@@ -343,11 +343,9 @@ mod tests {
         };
         let r = g.squeeze(&cmd, &mut |_| {}).unwrap();
         assert_eq!(r.stop, StopReason::ForceLimit);
-        assert!(
-            r.peak_force_n >= 10.0 && r.peak_force_n < 13.0,
-            "{}",
-            r.peak_force_n
-        );
+        // The jaws stop at the limit itself (the device's force loop), read in 10 mA counts
+        // of about 1.8 N here: the reported peak is the count nearest 10 N.
+        assert!((10.0 - r.peak_force_n).abs() < 1.0, "{}", r.peak_force_n);
 
         g.set_grip_force_n(20.0).unwrap();
         cmd.stop.force_limit_n = None;

@@ -213,6 +213,27 @@ mod tests {
                 "{name}: {}",
                 r.min_width_mm
             );
+            // Stopped at the 60 N limit (a whole sample's rise is 13 N or more), and held there
+            // long enough to be a contact: three samples above 50 N.
+            assert!(
+                (r.peak_force_n - 60.0).abs() < 0.5,
+                "{name}: {}",
+                r.peak_force_n
+            );
+            // Read through the 2F-85's current: inside its 1 A full scale.
+            let (_, samples, _) =
+                simulate_object_squeeze(SimObject::nominal(m), Device::Robotiq2F85, &cmd, Some(2))
+                    .unwrap();
+            let max_a = samples.iter().map(|s| s.effort).fold(0.0, f64::max);
+            assert!(
+                max_a < crate::device::robotiq_2f85::MAX_CURRENT_A,
+                "{name}: {max_a}"
+            );
+            let held = samples
+                .iter()
+                .filter(|s| Device::Robotiq2F85.effort_to_force_n(s.effort) > 50.0)
+                .count();
+            assert!(held >= squeeze::HOLD_SAMPLES, "{name}: {held}");
         }
         fn device_stop() -> crate::device::gripper::StopReason {
             crate::device::gripper::StopReason::ForceLimit
