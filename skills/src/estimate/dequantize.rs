@@ -14,7 +14,7 @@
 //!   the big bottle's at contact, chatters for many samples): they merge into one knot at
 //!   their mean strain. Crossings within `guard` samples of the peak, where the jaws turn and
 //!   the damping term changes sign, are on neither side's curve and are left out;
-//! - between two knots of different levels, power-law interpolation (`ln F` linear in `ln x`),
+//! - between two successive knots, power-law interpolation (`ln F` linear in `ln x`),
 //!   exact for a curve `F = c x^n` and so for either side of a Hunt-Crossley squeeze at a
 //!   steady speed; linear in `x` where a strain or force is not positive;
 //! - before the first knot and after the last the readings pin nothing down: those samples
@@ -86,12 +86,11 @@ fn side(
         .filter(|k| k.at < turning)
         .collect();
     let mut out = vec![None; x.len()];
+    // Successive knots are of different levels (one level's crossings merged into one knot).
     for pair in knots.windows(2) {
         let (a, b) = (pair[0], pair[1]);
-        if a.level != b.level {
-            for i in (a.at.ceil() as usize)..=(b.at.floor() as usize) {
-                out[i] = Some(between(a, b, x[i]));
-            }
+        for i in (a.at.ceil() as usize)..=(b.at.floor() as usize) {
+            out[i] = Some(between(a, b, x[i]));
         }
     }
     out
