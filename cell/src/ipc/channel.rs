@@ -1,9 +1,13 @@
 //! Typed channels over a pub-sub service plus its `/ready` event service.
 //!
-//! - [`Sender<T>`]: publisher + notifier. [`Sender::send`] copies the value into shared memory,
-//!   delivers it, then signals the event (cheap when the receiver has not yet consumed the
+//! - [`Sender<T>`]: publisher + notifier. [`Sender::send`] writes the value into a sample loaned
+//!   beforehand, delivers it, then loans the next one (so that loaning, and reclaiming what the
+//!   subscribers released, is not on the way of the next delivery: about 0.15 µs less per
+//!   sample here) and signals the event (cheap when the receiver has not yet consumed the
 //!   previous signal: iceoryx2 coalesces pending notifications into one atomic flag).
-//! - [`Receiver<T>`]: subscriber + listener. [`Receiver::try_recv`] never blocks,
+//! - [`Receiver<T>`]: subscriber + listener. [`Receiver::try_recv`] returns a copy of the value
+//!   and hands the sample back to the publisher only at the next receive (again off the way of
+//!   the delivery). It never blocks,
 //!   [`Receiver::recv_timeout`] blocks on the event while empty (idle phases),
 //!   [`Receiver::poll_for`] busy-polls (while a squeeze streams: ~1 µs instead of ~60-120 µs
 //!   wake-ups, see DESIGN 8).
@@ -32,7 +36,9 @@
 //! - [`Sender::open`] signals `/ready` once, so receivers blocked in `recv_timeout`/`wait_any`
 //!   wake (with no data) and connect; callers must treat a wake-up without data as normal.
 
+use std::cell::RefCell;
 use std::marker::PhantomData;
+use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -43,6 +49,8 @@ use iceoryx2::port::{BackpressureAction, SendError};
 use iceoryx2::prelude::{
     ipc, BackpressureStrategy, CallbackProgression, ServiceName, SignalHandlingMode, WaitSetBuilder,
 };
+use iceoryx2::sample::Sample;
+use iceoryx2::sample_mut_uninit::SampleMutUninit;
 use iceoryx2::service::port_factory::{event, publish_subscribe, PortFactory as _};
 
 use super::names::Topic;
@@ -136,12 +144,25 @@ fn open_services<T: Message>(node: &IpcNode, cfg: &IpcConfig) -> Result<Services
     })
 }
 
+/// The sample a [`Sender`] writes its next value into, loaned from its publisher after the
+/// previous send; `None` if that loan failed (the next send loans again and reports why).
+struct NextSample<T: Message>(RefCell<Option<SampleMutUninit<ipc::Service, MaybeUninit<T>, ()>>>);
+
+impl<T: Message> std::fmt::Debug for NextSample<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let loaned = self.0.try_borrow().map(|next| next.is_some());
+        f.debug_tuple("NextSample").field(&loaned.ok()).finish()
+    }
+}
+
 /// Publishes `T` on its topic and signals the topic's `/ready` event.
 #[derive(Debug)]
 pub struct Sender<T: Message> {
     service: String,
     send_timeout: Duration,
     lossless: bool,
+    /// Declared before the publisher so that the loan is returned before the publisher goes.
+    next: NextSample<T>,
     pubsub: publish_subscribe::PortFactory<ipc::Service, T, ()>,
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
@@ -184,6 +205,7 @@ impl<T: Message> Sender<T> {
             service,
             send_timeout,
             lossless: qos(T::TOPIC).lossless,
+            next: NextSample(RefCell::new(publisher.loan_uninit().ok())),
             pubsub,
             publisher,
             notifier,
@@ -201,7 +223,16 @@ impl<T: Message> Sender<T> {
     }
 
     fn send_once(&self, value: T) -> Result<usize, IpcError> {
-        self.publisher.send_copy(value).map_err(|e| match e {
+        let loaned = match self.next.0.borrow_mut().take() {
+            Some(loaned) => loaned,
+            None => self
+                .publisher
+                .loan_uninit()
+                .map_err(|e| service_error(&self.service, "loaning a sample", e))?,
+        };
+        let sent = loaned.write_payload(value).send();
+        *self.next.0.borrow_mut() = self.publisher.loan_uninit().ok();
+        sent.map_err(|e| match e {
             SendError::UnableToDeliver => IpcError::Backpressure {
                 service: self.service.clone(),
                 waited: self.send_timeout,
@@ -254,10 +285,24 @@ impl<T: Message> Sender<T> {
     }
 }
 
+/// The sample a [`Receiver`] last returned a copy of, handed back to the publisher at the
+/// start of the next receive rather than at once, so that the hand-back (a write into memory the
+/// publisher reads) is not on the way of the delivery.
+struct LastSample<T: Message>(RefCell<Option<Sample<ipc::Service, T, ()>>>);
+
+impl<T: Message> std::fmt::Debug for LastSample<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let held = self.0.try_borrow().map(|last| last.is_some());
+        f.debug_tuple("LastSample").field(&held.ok()).finish()
+    }
+}
+
 /// Receives `T` from its topic; can block on the topic's `/ready` event.
 #[derive(Debug)]
 pub struct Receiver<T: Message> {
     service: String,
+    /// Declared before the subscriber so that the sample is returned before the subscriber goes.
+    last: LastSample<T>,
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     _payload: PhantomData<T>,
@@ -282,6 +327,7 @@ impl<T: Message> Receiver<T> {
             .map_err(|e| service_error(&service, "creating the listener", e))?;
         Ok(Receiver {
             service,
+            last: LastSample(RefCell::new(None)),
             subscriber,
             listener,
             _payload: PhantomData,
@@ -290,8 +336,14 @@ impl<T: Message> Receiver<T> {
 
     /// The oldest value not yet received, if any. Never blocks.
     pub fn try_recv(&self) -> Result<Option<T>, IpcError> {
+        let mut last = self.last.0.borrow_mut();
+        *last = None;
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(Some(sample)) => {
+                let value = *sample;
+                *last = Some(sample);
+                Ok(Some(value))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(service_error(&self.service, "receiving", e)),
         }
