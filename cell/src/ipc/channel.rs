@@ -144,14 +144,27 @@ fn open_services<T: Message>(node: &IpcNode, cfg: &IpcConfig) -> Result<Services
     })
 }
 
-/// The sample a [`Sender`] writes its next value into, loaned from its publisher after the
-/// previous send; `None` if that loan failed (the next send loans again and reports why).
-struct NextSample<T: Message>(RefCell<Option<SampleMutUninit<ipc::Service, MaybeUninit<T>, ()>>>);
+/// A sample a port keeps from one call to the next (see [`Sender`] and [`Receiver`]).
+struct Held<S>(RefCell<Option<S>>);
 
-impl<T: Message> std::fmt::Debug for NextSample<T> {
+impl<S> Held<S> {
+    fn new(sample: Option<S>) -> Self {
+        Held(RefCell::new(sample))
+    }
+
+    fn take(&self) -> Option<S> {
+        self.0.borrow_mut().take()
+    }
+
+    fn put(&self, sample: Option<S>) {
+        *self.0.borrow_mut() = sample;
+    }
+}
+
+impl<S> std::fmt::Debug for Held<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let loaned = self.0.try_borrow().map(|next| next.is_some());
-        f.debug_tuple("NextSample").field(&loaned.ok()).finish()
+        let held = self.0.try_borrow().map(|s| s.is_some());
+        f.debug_tuple("Held").field(&held.ok()).finish()
     }
 }
 
@@ -161,8 +174,10 @@ pub struct Sender<T: Message> {
     service: String,
     send_timeout: Duration,
     lossless: bool,
-    /// Declared before the publisher so that the loan is returned before the publisher goes.
-    next: NextSample<T>,
+    /// The sample the next send writes into, loaned after the previous send (`None` if that
+    /// loan failed: the next send loans again and reports why). Declared before the publisher
+    /// so that the loan is returned before the publisher goes.
+    next: Held<SampleMutUninit<ipc::Service, MaybeUninit<T>, ()>>,
     pubsub: publish_subscribe::PortFactory<ipc::Service, T, ()>,
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
@@ -205,7 +220,7 @@ impl<T: Message> Sender<T> {
             service,
             send_timeout,
             lossless: qos(T::TOPIC).lossless,
-            next: NextSample(RefCell::new(publisher.loan_uninit().ok())),
+            next: Held::new(publisher.loan_uninit().ok()),
             pubsub,
             publisher,
             notifier,
@@ -223,7 +238,7 @@ impl<T: Message> Sender<T> {
     }
 
     fn send_once(&self, value: T) -> Result<usize, IpcError> {
-        let loaned = match self.next.0.borrow_mut().take() {
+        let loaned = match self.next.take() {
             Some(loaned) => loaned,
             None => self
                 .publisher
@@ -231,7 +246,7 @@ impl<T: Message> Sender<T> {
                 .map_err(|e| service_error(&self.service, "loaning a sample", e))?,
         };
         let sent = loaned.write_payload(value).send();
-        *self.next.0.borrow_mut() = self.publisher.loan_uninit().ok();
+        self.next.put(self.publisher.loan_uninit().ok());
         sent.map_err(|e| match e {
             SendError::UnableToDeliver => IpcError::Backpressure {
                 service: self.service.clone(),
@@ -285,24 +300,15 @@ impl<T: Message> Sender<T> {
     }
 }
 
-/// The sample a [`Receiver`] last returned a copy of, handed back to the publisher at the
-/// start of the next receive rather than at once, so that the hand-back (a write into memory the
-/// publisher reads) is not on the way of the delivery.
-struct LastSample<T: Message>(RefCell<Option<Sample<ipc::Service, T, ()>>>);
-
-impl<T: Message> std::fmt::Debug for LastSample<T> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let held = self.0.try_borrow().map(|last| last.is_some());
-        f.debug_tuple("LastSample").field(&held.ok()).finish()
-    }
-}
-
 /// Receives `T` from its topic; can block on the topic's `/ready` event.
 #[derive(Debug)]
 pub struct Receiver<T: Message> {
     service: String,
-    /// Declared before the subscriber so that the sample is returned before the subscriber goes.
-    last: LastSample<T>,
+    /// The sample the last receive copied, handed back to the publisher at the start of the
+    /// next receive rather than at once, so that the hand-back (a write into memory the
+    /// publisher reads) is not on the way of the delivery. Declared before the subscriber so
+    /// that it is returned before the subscriber goes.
+    last: Held<Sample<ipc::Service, T, ()>>,
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     _payload: PhantomData<T>,
@@ -327,7 +333,7 @@ impl<T: Message> Receiver<T> {
             .map_err(|e| service_error(&service, "creating the listener", e))?;
         Ok(Receiver {
             service,
-            last: LastSample(RefCell::new(None)),
+            last: Held::new(None),
             subscriber,
             listener,
             _payload: PhantomData,
@@ -336,12 +342,11 @@ impl<T: Message> Receiver<T> {
 
     /// The oldest value not yet received, if any. Never blocks.
     pub fn try_recv(&self) -> Result<Option<T>, IpcError> {
-        let mut last = self.last.0.borrow_mut();
-        *last = None;
+        self.last.put(None);
         match self.subscriber.receive() {
             Ok(Some(sample)) => {
                 let value = *sample;
-                *last = Some(sample);
+                self.last.put(Some(sample));
                 Ok(Some(value))
             }
             Ok(None) => Ok(None),
