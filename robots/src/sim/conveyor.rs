@@ -131,14 +131,9 @@ impl Iterator for Conveyor {
 mod tests {
     use super::*;
 
-    const LIBRARY: &str = include_str!(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../config/materials.yaml"
-    ));
-
     #[test]
     fn default_stream_is_random_waste_with_spread() {
-        let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+        let lib = crate::sim::material::shipped_library();
         let arrivals: Vec<Arrival> = Conveyor::waste_sorting(&lib, 200, 3).unwrap().collect();
         assert_eq!(arrivals.len(), 200);
         for (i, a) in arrivals.iter().enumerate() {
@@ -170,7 +165,7 @@ mod tests {
 
     #[test]
     fn explicit_list_keeps_its_order_and_unknown_names_are_errors() {
-        let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+        let lib = crate::sim::material::shipped_library();
         let list = vec![
             lib.get("glass_jar").unwrap().clone(),
             lib.get("nf2140").unwrap().clone(),

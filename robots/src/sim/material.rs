@@ -439,16 +439,22 @@ impl MaterialLibrary {
     }
 }
 
+/// The shipped library, config/materials.yaml, for this crate's tests.
+#[cfg(test)]
+#[allow(clippy::expect_used)]
+pub(crate) fn shipped_library() -> MaterialLibrary {
+    MaterialLibrary::from_yaml_str(include_str!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/materials.yaml"
+    )))
+    .expect("config/materials.yaml loads")
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
-
-    const LIBRARY: &str = include_str!(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../config/materials.yaml"
-    ));
 
     /// Discrete OLS slope of the law's elastic stress over `n` evenly spaced strains in c +- 0.1.
     fn ols_slope(law: &Law, center: f64, n: usize) -> f64 {
@@ -492,7 +498,7 @@ mod tests {
 
     #[test]
     fn shipped_library_loads_with_the_study_set() {
-        let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+        let lib = crate::sim::material::shipped_library();
         let classes = [
             ("small_box", "paper"),
             ("big_box", "paper"),
@@ -548,7 +554,7 @@ mod tests {
 
     #[test]
     fn mixed_set_ols_slopes_reproduce_e40_e70() {
-        let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+        let lib = crate::sim::material::shipped_library();
         let mut seen = 0;
         for m in lib.materials() {
             if let Law::Stiffening(s) = m.law {
@@ -572,7 +578,7 @@ mod tests {
 
     #[test]
     fn too_stiff_items_barely_deform_at_60_n() {
-        let lib = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+        let lib = crate::sim::material::shipped_library();
         for name in ["glass_jar", "solid_block"] {
             let law = lib.get(name).unwrap().law;
             // On the smallest pad of the study (the 2F-85's 825 mm²) the stress is the largest.

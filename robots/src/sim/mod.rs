@@ -119,13 +119,8 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    const LIBRARY: &str = include_str!(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../config/materials.yaml"
-    ));
-
     fn library() -> MaterialLibrary {
-        MaterialLibrary::from_yaml_str(LIBRARY).unwrap()
+        crate::sim::material::shipped_library()
     }
 
     /// Loading-phase (stress Pa, strain) pairs of a calibrated-force recording.
