@@ -45,6 +45,12 @@ impl<const N: usize> NormalEquations<N> {
     }
 }
 
+/// Relative cost decrease below which an accepted step ends the search. Near the minimum the
+/// cost falls quadratically, so the parameters have then moved by about the square root of
+/// it: 1e-9 leaves them within about 1e-5 of the minimum relatively (measured: 1e-10 on the
+/// benchmark recordings against 1e-12) and saves the last, confirming evaluation.
+pub const MIN_RELATIVE_GAIN: f64 = 1e-9;
+
 /// Result of a Levenberg-Marquardt run.
 #[derive(Clone, Copy, Debug)]
 pub struct LmSolution<const N: usize> {
@@ -58,8 +64,8 @@ pub struct LmSolution<const N: usize> {
 /// positive); the solver steps in `params / scale`. `eval` returns the normal equations at a
 /// point, or `None` where the model is undefined (such a step counts as a failed step).
 ///
-/// Stops when an accepted step lowers the cost by less than `1e-12` relatively, when the scaled
-/// step is below `1e-10`, when the damping exceeds `1e12`, or after `max_iterations`.
+/// Stops when an accepted step lowers the cost by less than [`MIN_RELATIVE_GAIN`], when the
+/// scaled step is below `1e-10`, when the damping exceeds `1e12`, or after `max_iterations`.
 pub fn levenberg_marquardt<const N: usize>(
     start: SVector<f64, N>,
     scale: SVector<f64, N>,
@@ -101,7 +107,7 @@ pub fn levenberg_marquardt<const N: usize>(
                 params = candidate;
                 current = trial;
                 lambda = (lambda / 3.0).max(1e-12);
-                if relative_gain < 1e-12 || step_size < 1e-10 || current.cost == 0.0 {
+                if relative_gain < MIN_RELATIVE_GAIN || step_size < 1e-10 || current.cost == 0.0 {
                     converged = true;
                     break;
                 }
