@@ -1,6 +1,8 @@
 //! Round-trip latency between two processes: iceoryx2 `gripper_samples` (busy polling, as while a
 //! squeeze streams), the same blocking on the `/ready` event (an idle process waking up), and a
-//! Unix-domain-socket baseline (non-blocking, spinning) in the same run.
+//! Unix-domain-socket baseline (non-blocking, spinning) in the same run. iceoryx2 streaming and
+//! the socket alternate in blocks of 1,000 round trips (20 each), so that both meet the same
+//! machine; each peer blocks while the other transport runs.
 //!
 //! The bench re-executes itself as the echo peer (selected by the `SORTCELL_BENCH_PEER`
 //! environment variable), sends a 64-byte message (a `GripperSample`), waits for the echo, and
@@ -35,6 +37,13 @@ const WAIT_ROUNDS: usize = 5_000;
 const STEP_TIMEOUT: Duration = Duration::from_secs(2);
 const PEER_LIFETIME: Duration = Duration::from_secs(120);
 const MSG_LEN: usize = 64;
+/// A polling peer idle this long blocks until the next message.
+const IDLE_AFTER: Duration = Duration::from_millis(1);
+/// Interleaved comparison: blocks per transport and round trips per block.
+const BLOCKS: usize = 20;
+const BLOCK_ROUNDS: usize = 1_000;
+/// Round trips left out at the start of each block (the peer wakes from its blocking wait).
+const BLOCK_WARMUP: usize = 50;
 /// Pause before each message in the event mode (the peer idles meanwhile).
 const IDLE_GAP: Duration = Duration::from_millis(1);
 
@@ -109,52 +118,100 @@ fn configs(cell: &str) -> Result<(IpcConfig, IpcConfig)> {
     Ok((IpcConfig::new(cell, "ping")?, IpcConfig::new(cell, "pong")?))
 }
 
-/// iceoryx2 round trips; `poll` selects busy polling, otherwise blocking on the event.
-fn measure_iceoryx2(poll: bool, rounds: usize) -> Result<Times> {
-    let ping_cfg = IpcConfig::unique("bench", "ping")?;
-    let (_, pong_cfg) = configs(&ping_cfg.cell)?;
-    let node = open_node(&ping_cfg, "bench")?;
-    let rx = Receiver::<GripperSample>::open(&node, &pong_cfg)?;
-    let tx = Sender::<GripperSample>::open(&node, &ping_cfg)?;
-    let mut peer = Peer::spawn(if poll { "iox-poll" } else { "iox-wait" }, &ping_cfg.cell)?;
-    // The peer says hello once its receiver exists.
-    let hello_deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        match rx.recv_timeout(Duration::from_millis(100))? {
-            Some(s) if s.kind() == Some(SampleKind::Begin) => break,
-            _ if Instant::now() > hello_deadline => bail!("the peer did not say hello within 30 s"),
-            _ => {}
+/// Runs `warmup + rounds` round trips of `round` and keeps the last `rounds`.
+fn record(
+    times: &mut Times,
+    warmup: usize,
+    rounds: usize,
+    mut round: impl FnMut(u64) -> Result<(u64, u64)>,
+) -> Result<()> {
+    for i in 0..(warmup + rounds) as u64 {
+        let (rtt_ns, one_way_ns) = round(i)?;
+        if i >= warmup as u64 {
+            times.rtt_ns.push(rtt_ns);
+            times.one_way_ns.push(one_way_ns);
         }
     }
-    let mut times = Times::default();
-    for i in 0..(WARMUP + rounds) as u64 {
-        if !poll {
+    Ok(())
+}
+
+/// The bench's iceoryx2 ports and their echo peer; `poll` selects busy polling, otherwise
+/// blocking on the event.
+struct IoxPair {
+    cfg: IpcConfig,
+    poll: bool,
+    tx: Sender<GripperSample>,
+    rx: Receiver<GripperSample>,
+    _node: IpcNode,
+    peer: Peer,
+}
+
+impl IoxPair {
+    fn open(poll: bool) -> Result<Self> {
+        let cfg = IpcConfig::unique("bench", "ping")?;
+        let (_, pong_cfg) = configs(&cfg.cell)?;
+        let node = open_node(&cfg, "bench")?;
+        let rx = Receiver::<GripperSample>::open(&node, &pong_cfg)?;
+        let tx = Sender::<GripperSample>::open(&node, &cfg)?;
+        let peer = Peer::spawn(if poll { "iox-poll" } else { "iox-wait" }, &cfg.cell)?;
+        // The peer says hello once its receiver exists.
+        let hello_deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            match rx.recv_timeout(Duration::from_millis(100))? {
+                Some(s) if s.kind() == Some(SampleKind::Begin) => break,
+                _ if Instant::now() > hello_deadline => {
+                    bail!("the peer did not say hello within 30 s")
+                }
+                _ => {}
+            }
+        }
+        Ok(IoxPair {
+            cfg,
+            poll,
+            tx,
+            rx,
+            _node: node,
+            peer,
+        })
+    }
+
+    /// One round trip: (round trip, one way) in nanoseconds.
+    fn round(&self, i: u64) -> Result<(u64, u64)> {
+        if !self.poll {
             std::thread::sleep(IDLE_GAP);
         }
         let mut ping = sample(i, SampleKind::Sample);
         let start = Instant::now();
         ping.effort = wall_ns() as f64;
-        tx.send(ping)?;
-        let echo = if poll {
-            rx.poll_for(STEP_TIMEOUT)?
+        self.tx.send(ping)?;
+        let echo = if self.poll {
+            self.rx.poll_for(STEP_TIMEOUT)?
         } else {
-            rx.recv_timeout(STEP_TIMEOUT)?
+            self.rx.recv_timeout(STEP_TIMEOUT)?
         };
         let elapsed = start.elapsed();
-        let echo = match echo {
-            Some(s) if s.object_id == i => s,
+        match echo {
+            Some(s) if s.object_id == i => {
+                Ok((elapsed.as_nanos() as u64, s.width_mm.max(0.0) as u64))
+            }
             other => bail!("round {i}: unexpected echo {other:?}"),
-        };
-        if i >= WARMUP as u64 {
-            times.rtt_ns.push(elapsed.as_nanos() as u64);
-            times.one_way_ns.push(echo.width_mm.max(0.0) as u64);
         }
     }
-    tx.send(sample(0, SampleKind::Abort))?;
-    peer.finish();
-    drop(peer);
-    drop((tx, rx, node));
-    tidy(&ping_cfg)?;
+
+    fn close(mut self) -> Result<()> {
+        self.tx.send(sample(0, SampleKind::Abort))?;
+        self.peer.finish();
+        let cfg = self.cfg.clone();
+        drop(self);
+        tidy(&cfg)
+    }
+}
+
+fn measure_iceoryx2(poll: bool, rounds: usize) -> Result<Times> {
+    let pair = IoxPair::open(poll)?;
+    let mut times = Times::default();
+    record(&mut times, WARMUP, rounds, |i| pair.round(i))?;
+    pair.close()?;
     Ok(times)
 }
 
@@ -166,10 +223,13 @@ fn iceoryx2_peer(poll: bool, cell: &str) -> Result<()> {
     tx.send(sample(u64::MAX, SampleKind::Begin))?;
     let start = Instant::now();
     while start.elapsed() < PEER_LIFETIME {
-        let got = if poll {
-            rx.poll_for(STEP_TIMEOUT)?
-        } else {
-            rx.recv_timeout(STEP_TIMEOUT)?
+        // Poll while messages stream, block on the event once idle (as the cell does).
+        let got = match poll {
+            true => match rx.poll_for(IDLE_AFTER)? {
+                Some(s) => Some(s),
+                None => rx.recv_timeout(STEP_TIMEOUT)?,
+            },
+            false => rx.recv_timeout(STEP_TIMEOUT)?,
         };
         match got {
             Some(s) if s.kind() == Some(SampleKind::Abort) => return Ok(()),
@@ -275,14 +335,24 @@ fn raw_peer(cell: &str) -> Result<()> {
     Ok(())
 }
 
-fn spin_read(stream: &mut UnixStream, buf: &mut [u8; MSG_LEN]) -> Result<bool> {
+/// Reads one message spinning on the non-blocking socket: `Some(true)` read, `Some(false)` the
+/// peer closed, `None` nothing arrived within `idle` (a message once begun is always finished,
+/// within `STEP_TIMEOUT`).
+fn spin_read(
+    stream: &mut UnixStream,
+    buf: &mut [u8; MSG_LEN],
+    idle: Duration,
+) -> Result<Option<bool>> {
     let mut filled = 0;
     let start = Instant::now();
     while filled < MSG_LEN {
         match stream.read(&mut buf[filled..]) {
-            Ok(0) => return Ok(false),
+            Ok(0) => return Ok(Some(false)),
             Ok(n) => filled += n,
             Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                if filled == 0 && start.elapsed() > idle {
+                    return Ok(None);
+                }
                 if start.elapsed() > STEP_TIMEOUT {
                     bail!("socket read timed out");
                 }
@@ -291,7 +361,7 @@ fn spin_read(stream: &mut UnixStream, buf: &mut [u8; MSG_LEN]) -> Result<bool> {
             Err(e) => return Err(e.into()),
         }
     }
-    Ok(true)
+    Ok(Some(true))
 }
 
 fn write_all_spinning(stream: &mut UnixStream, buf: &[u8]) -> Result<()> {
@@ -306,52 +376,79 @@ fn write_all_spinning(stream: &mut UnixStream, buf: &[u8]) -> Result<()> {
     Ok(())
 }
 
-fn measure_uds(rounds: usize) -> Result<Times> {
-    let path = std::env::temp_dir().join(format!("sortcell-bench-{}.sock", std::process::id()));
-    let _ = std::fs::remove_file(&path);
-    let listener = UnixListener::bind(&path)?;
-    listener.set_nonblocking(true)?;
-    let mut peer = Peer::spawn("uds", &path.to_string_lossy())?;
-    let start = Instant::now();
-    let mut stream = loop {
-        match listener.accept() {
-            Ok((stream, _)) => break stream,
-            Err(e) if e.kind() == ErrorKind::WouldBlock => {
-                if start.elapsed() > Duration::from_secs(30) {
-                    bail!("the peer did not connect within 30 s");
+/// The bench's end of a Unix-domain socket and its echo peer.
+struct UdsPair {
+    path: std::path::PathBuf,
+    stream: UnixStream,
+    peer: Peer,
+}
+
+impl UdsPair {
+    fn open() -> Result<Self> {
+        let path = std::env::temp_dir().join(format!("sortcell-bench-{}.sock", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let listener = UnixListener::bind(&path)?;
+        listener.set_nonblocking(true)?;
+        let peer = Peer::spawn("uds", &path.to_string_lossy())?;
+        let start = Instant::now();
+        let stream = loop {
+            match listener.accept() {
+                Ok((stream, _)) => break stream,
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    if start.elapsed() > Duration::from_secs(30) {
+                        bail!("the peer did not connect within 30 s");
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
                 }
-                std::thread::sleep(Duration::from_millis(1));
+                Err(e) => return Err(e.into()),
             }
-            Err(e) => return Err(e.into()),
-        }
-    };
-    stream.set_nonblocking(true)?;
-    let mut out = [0u8; MSG_LEN];
-    let mut back = [0u8; MSG_LEN];
-    let mut times = Times::default();
-    for i in 0..(WARMUP + rounds) as u64 {
+        };
+        stream.set_nonblocking(true)?;
+        Ok(UdsPair { path, stream, peer })
+    }
+
+    /// One round trip: (round trip, one way) in nanoseconds.
+    fn round(&mut self, i: u64) -> Result<(u64, u64)> {
+        let mut out = [0u8; MSG_LEN];
+        let mut back = [0u8; MSG_LEN];
         out[..8].copy_from_slice(&i.to_le_bytes());
         let start = Instant::now();
         out[8..16].copy_from_slice(&wall_ns().to_le_bytes());
-        write_all_spinning(&mut stream, &out)?;
-        if !spin_read(&mut stream, &mut back)? {
-            bail!("the peer closed the socket");
+        write_all_spinning(&mut self.stream, &out)?;
+        if spin_read(&mut self.stream, &mut back, STEP_TIMEOUT)? != Some(true) {
+            bail!("round {i}: the peer closed the socket or did not answer");
         }
         let elapsed = start.elapsed();
         if back[..8] != out[..8] {
             bail!("round {i}: unexpected echo");
         }
-        if i >= WARMUP as u64 {
-            times.rtt_ns.push(elapsed.as_nanos() as u64);
-            let mut one_way = [0u8; 8];
-            one_way.copy_from_slice(&back[16..24]);
-            times.one_way_ns.push(u64::from_le_bytes(one_way));
-        }
+        let mut one_way = [0u8; 8];
+        one_way.copy_from_slice(&back[16..24]);
+        Ok((elapsed.as_nanos() as u64, u64::from_le_bytes(one_way)))
     }
-    drop(stream);
-    peer.finish();
-    let _ = std::fs::remove_file(&path);
-    Ok(times)
+
+    fn close(mut self) -> Result<()> {
+        let _ = self.stream.shutdown(std::net::Shutdown::Both);
+        self.peer.finish();
+        let _ = std::fs::remove_file(&self.path);
+        Ok(())
+    }
+}
+
+/// iceoryx2 streaming and the socket in alternating blocks of `per_block` round trips, so that
+/// both meet the same machine: `blocks` blocks each, the first [`BLOCK_WARMUP`] rounds of each
+/// block left out. Each idle peer blocks meanwhile (iceoryx2 on its event, the socket in `read`).
+fn measure_interleaved(blocks: usize, per_block: usize) -> Result<(Times, Times)> {
+    let iox = IoxPair::open(true)?;
+    let mut uds = UdsPair::open()?;
+    let (mut iox_times, mut uds_times) = (Times::default(), Times::default());
+    for _ in 0..blocks {
+        record(&mut iox_times, BLOCK_WARMUP, per_block, |i| iox.round(i))?;
+        record(&mut uds_times, BLOCK_WARMUP, per_block, |i| uds.round(i))?;
+    }
+    iox.close()?;
+    uds.close()?;
+    Ok((iox_times, uds_times))
 }
 
 fn uds_peer(path: &str) -> Result<()> {
@@ -360,17 +457,33 @@ fn uds_peer(path: &str) -> Result<()> {
     let mut buf = [0u8; MSG_LEN];
     let start = Instant::now();
     while start.elapsed() < PEER_LIFETIME {
-        match spin_read(&mut stream, &mut buf) {
-            Ok(true) => {
-                let mut sent = [0u8; 8];
-                sent.copy_from_slice(&buf[8..16]);
-                let one_way = wall_ns().saturating_sub(u64::from_le_bytes(sent));
-                buf[16..24].copy_from_slice(&one_way.to_le_bytes());
-                write_all_spinning(&mut stream, &buf)?
+        // Spin while messages stream, block in `read` once idle.
+        let got = match spin_read(&mut stream, &mut buf, IDLE_AFTER)? {
+            Some(got) => got,
+            None => {
+                stream.set_nonblocking(false)?;
+                stream.set_read_timeout(Some(STEP_TIMEOUT))?;
+                let got = match stream.read_exact(&mut buf) {
+                    Ok(()) => true,
+                    Err(e) if e.kind() == ErrorKind::UnexpectedEof => false,
+                    Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                        stream.set_nonblocking(true)?;
+                        continue;
+                    }
+                    Err(e) => return Err(e.into()),
+                };
+                stream.set_nonblocking(true)?;
+                got
             }
-            Ok(false) => return Ok(()),
-            Err(_) => {} // idle longer than a step; keep waiting until the lifetime ends
+        };
+        if !got {
+            return Ok(());
         }
+        let mut sent = [0u8; 8];
+        sent.copy_from_slice(&buf[8..16]);
+        let one_way = wall_ns().saturating_sub(u64::from_le_bytes(sent));
+        buf[16..24].copy_from_slice(&one_way.to_le_bytes());
+        write_all_spinning(&mut stream, &buf)?
     }
     Ok(())
 }
@@ -418,20 +531,14 @@ fn main() -> Result<()> {
         };
     }
     println!("ipc_latency: 64-byte message between two processes; microseconds");
-    let (poll, poll_rtt) = report(
-        "iceoryx2 busy-poll (streaming)",
-        POLL_ROUNDS,
-        measure_iceoryx2(true, POLL_ROUNDS)?,
-    )?;
+    let (iox, uds) = measure_interleaved(BLOCKS, BLOCK_ROUNDS)?;
+    let rounds = BLOCKS * BLOCK_ROUNDS;
+    let (poll, poll_rtt) = report("iceoryx2 busy-poll (streaming)", rounds, iox)?;
+    let (uds, uds_rtt) = report("unix socket, non-blocking spin", rounds, uds)?;
     report(
         "raw iceoryx2 busy-poll (no event)",
         POLL_ROUNDS,
         measure_raw(POLL_ROUNDS)?,
-    )?;
-    let (uds, uds_rtt) = report(
-        "unix socket, non-blocking spin",
-        POLL_ROUNDS,
-        measure_uds(POLL_ROUNDS)?,
     )?;
     let (wait, _) = report(
         "iceoryx2 event wake-up (idle peer)",
