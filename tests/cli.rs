@@ -261,3 +261,36 @@ fn robot_fk_ik_and_info() {
         .iter()
         .any(|f| f == "rg6_tcp"));
 }
+
+/// The README's main command is a bare `cargo run --release -- run`: Cargo can tell which binary
+/// that is only while the workspace's default members have exactly one.
+#[test]
+fn the_default_members_have_exactly_one_binary() {
+    let manifest = std::fs::read_to_string(common::repo().join("Cargo.toml")).unwrap();
+    let line = manifest
+        .lines()
+        .find(|l| l.starts_with("default-members"))
+        .expect("Cargo.toml names its default members");
+    let members: Vec<&str> = line.split('"').skip(1).step_by(2).collect();
+    assert!(!members.is_empty(), "{line}");
+    let binaries: Vec<String> = members
+        .iter()
+        .flat_map(|m| {
+            let dir = common::repo().join(m);
+            let toml = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
+            let mut bins: Vec<String> = toml
+                .matches("[[bin]]")
+                .map(|_| format!("{m} [[bin]]"))
+                .collect();
+            if dir.join("src/main.rs").exists() {
+                bins.push(format!("{m}/src/main.rs"));
+            }
+            bins
+        })
+        .collect();
+    assert_eq!(
+        binaries,
+        vec!["cell/src/main.rs".to_string()],
+        "{binaries:?}"
+    );
+}
