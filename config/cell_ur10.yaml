@@ -11,7 +11,8 @@ policy: policies/recycling_rg6.yaml
 
 squeeze:
   speed_mm_s: 30                 # the RG6 steps 1 mm regardless of speed
-  target_strain: 0.8
+  target_strain: 0.9             # the study's RG6 raises its threshold to 120 N instead; at 0.8 the
+                                 # softer aluminium cans reached only 8-9 thresholds (10 needed)
   force_limit_n: 100
 
 poses:
