@@ -36,6 +36,9 @@ pub struct ClassBox {
     pub class: String,
     pub k_pa: (Option<f64>, Option<f64>),
     pub eta_pa_s: (Option<f64>, Option<f64>),
+    /// The box's ranges on other features (`hc_n [1.45, inf)`): boxes that overlap on the
+    /// plane are told apart by these.
+    pub also: Vec<String>,
 }
 
 const PALETTE: [&str; 8] = [
@@ -53,10 +56,17 @@ pub fn class_boxes(policy: &skills::policy::Policy) -> Vec<ClassBox> {
             if k.is_none() && eta.is_none() {
                 continue;
             }
+            let also = b
+                .ranges()
+                .iter()
+                .filter(|(f, _)| !matches!(f, Feature::HcKPa | Feature::HcEtaPaS))
+                .map(|(f, r)| format!("{f} {r}"))
+                .collect();
             boxes.push(ClassBox {
                 class: class.id().to_string(),
                 k_pa: k.map_or((None, None), |r| (r.min(), r.max())),
                 eta_pa_s: eta.map_or((None, None), |r| (r.min(), r.max())),
+                also,
             });
         }
     }
@@ -319,6 +329,8 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
     .unwrap_or((1e2, 1e6));
     let x = Axis::new(k_range.0 / 2.0, k_range.1 * 2.0, left, left + w, true);
     let y = Axis::new(eta_range.0 / 2.0, eta_range.1 * 2.0, top + h, top, true);
+    // Bottom-left corners labelled so far, to stack the labels of boxes that share one.
+    let mut corners: Vec<(f64, f64)> = Vec::new();
     for b in boxes {
         let colour = colour_of(&classes, &b.class);
         let x0 = b.k_pa.0.map_or(left, |v| x.px(v));
@@ -332,6 +344,25 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
             y0.min(y1),
             (x1 - x0).abs(),
             (y1 - y0).abs()
+        );
+        // The class and its other ranges, inside the box's bottom-left corner (stacked upwards
+        // where boxes share the corner).
+        let label = std::iter::once(b.class.clone())
+            .chain(b.also.iter().cloned())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let corner = (x0.min(x1), y0.max(y1));
+        let below = corners
+            .iter()
+            .filter(|c| (c.0 - corner.0).abs() < 1.0 && (c.1 - corner.1).abs() < 1.0)
+            .count();
+        corners.push(corner);
+        let _ = writeln!(
+            svg,
+            r#"<text x="{:.1}" y="{:.1}" font-size="9" fill="{colour}">{}</text>"#,
+            corner.0 + 3.0,
+            corner.1 - 4.0 - 11.0 * below as f64,
+            escape(&label)
         );
     }
     axes(
@@ -463,9 +494,14 @@ mod tests {
             class: "paper".into(),
             k_pa: (Some(1e4), Some(1.6e4)),
             eta_pa_s: (Some(1e4), None),
+            also: vec!["hc_n [0.15, 0.58]".into()],
         }];
         let svg = k_eta_svg(&points, &boxes);
         assert_eq!(svg.matches("stroke-dasharray").count(), 1);
+        assert!(
+            svg.contains(">paper, hc_n [0.15, 0.58]</text>"),
+            "the box is labelled"
+        );
         assert_eq!(
             svg.matches("<path").count(),
             1,
