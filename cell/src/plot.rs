@@ -243,18 +243,21 @@ fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 /// The stress/strain figure: one panel per class (sorted by name), stress in kPa.
 pub fn stress_strain_svg(curves: &[Curve]) -> String {
     let classes = sorted_classes(curves.iter().map(|c| c.class.as_str()));
+    if classes.is_empty() {
+        let mut svg = header(760.0, 80.0);
+        let _ = writeln!(
+            svg,
+            r#"<text x="20" y="40" font-size="14">no squeezes in this run: objects already in the journal are not squeezed again (--fresh starts a new journal)</text>"#
+        );
+        svg.push_str("</svg>\n");
+        return svg;
+    }
     let (panel_w, panel_h, margin) = (320.0, 260.0, 60.0);
     let columns = classes.len().clamp(1, 3);
     let rows = classes.len().div_ceil(columns).max(1);
     let width = columns as f64 * (panel_w + margin) + margin;
     let height = rows as f64 * (panel_h + margin) + margin;
     let mut svg = header(width, height);
-    if classes.is_empty() {
-        let _ = writeln!(
-            svg,
-            r#"<text x="20" y="40" font-size="14">no squeezes recorded</text>"#
-        );
-    }
     for (index, class) in classes.iter().enumerate() {
         let left = margin + (index % columns) as f64 * (panel_w + margin);
         let top = margin + (index / columns) as f64 * (panel_h + margin);
@@ -466,6 +469,13 @@ mod tests {
         assert_eq!(svg.matches("<polyline").count(), 3);
         assert!(svg.contains("paper (2 squeezes)"));
         assert!(svg.contains("metal (1 squeezes)"));
+    }
+
+    #[test]
+    fn a_run_without_squeezes_says_why() {
+        let svg = stress_strain_svg(&[]);
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        assert!(svg.contains("already in the journal") && svg.contains("--fresh"));
     }
 
     #[test]
