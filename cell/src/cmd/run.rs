@@ -277,7 +277,15 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
         plan.faults.clone(),
         Arc::new(AtomicBool::new(false)),
     );
-    let mut machine = Orchestrator::new(machine_config, cell.recorded_ids());
+    let recorded = cell.recorded_ids();
+    if !recorded.is_empty() {
+        eprintln!(
+            "resuming {}: the {} objects already recorded there are not sorted again (--fresh starts a new journal)",
+            journal_path.display(),
+            recorded.len()
+        );
+    }
+    let mut machine = Orchestrator::new(machine_config, recorded);
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !args.json;
     let mut progress = |done: u64, correct: u64, state: &str| {
         if live {
