@@ -268,6 +268,14 @@ fn a_killed_supervisor_restarted_on_the_same_journal_records_each_object_once() 
     );
     let summary: Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(summary["objects"], 200);
+    let resuming = format!(
+        "the {} objects already recorded there are not sorted again",
+        before.len()
+    );
+    assert!(
+        log.contains(&resuming),
+        "the restart says it resumes: {log}"
+    );
 }
 
 #[test]
