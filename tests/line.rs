@@ -93,6 +93,42 @@ fn ur10_ft300_sorts_100_waste_objects_into_the_right_bins() {
     assert_all_correct(&summary, 100);
 }
 
+#[test]
+fn ur10_rg6_sorts_the_cans_as_metal_and_rejects_what_it_cannot_measure() {
+    // config/cell_ur10.yaml: the RG6 reports a sample only at each force threshold (the first
+    // at 19.6 N), which the waste set's paper and plastic never reach (README, Known gaps).
+    let dir = scratch("rg6");
+    let summary = run_line(
+        &dir,
+        &[
+            "--config",
+            "config/cell_ur10.yaml",
+            "--count",
+            "60",
+            "--seed",
+            "13",
+        ],
+    );
+    let outcomes = summary["outcomes"].as_array().unwrap();
+    assert_eq!(outcomes.len(), 60);
+    let cans = outcomes.iter().filter(|o| o["expected"] == "metal");
+    assert!(cans.clone().count() > 5, "the stream holds cans");
+    for can in cans {
+        assert_eq!(
+            (&can["class"], &can["bin"]),
+            (&Value::from("metal"), &Value::from("metal")),
+            "{can}"
+        );
+    }
+    for other in outcomes.iter().filter(|o| o["expected"] != "metal") {
+        assert_eq!(other["bin"], "reject", "{other}");
+        let reason = other["reason"].as_str().unwrap_or("");
+        assert!(reason.contains("too few samples"), "{other}");
+    }
+    // No eta from the RG6: the discrimination figure is the K-n plane.
+    assert!(dir.join("k_n.svg").exists() && !dir.join("k_eta.svg").exists());
+}
+
 /// Polls (bounded) until the journal holds at least `n` records.
 fn wait_for_records(journal: &Path, n: usize, child: &mut std::process::Child) {
     let start = Instant::now();

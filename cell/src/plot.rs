@@ -2,9 +2,10 @@
 //!
 //! - [`stress_strain_svg`]: one panel per class, every recorded squeeze of that class as a
 //!   stress/strain line (compression and release).
-//! - [`k_eta_svg`]: the study's 2-D discrimination figure: every object on the Hunt-Crossley
+//! - [`plane_svg`]: the study's 2-D discrimination figure: every object on the Hunt-Crossley
 //!   K-eta plane (log-log), coloured by the class the cell gave it, with the policy's class
-//!   boxes drawn behind.
+//!   boxes drawn behind. For a device that measures no eta (the RG6) the plane is K-n
+//!   ([`Plane`]).
 //!
 //! Pure functions from data to SVG text (no I/O, no font files: SVG `<text>` is rendered by the
 //! viewer). [`Axis`] maps data to pixels, linear or logarithmic, and draws its own ticks.
@@ -19,23 +20,64 @@ pub struct Curve {
     pub stress_pa: Vec<f64>,
 }
 
-/// One object on the K-eta plane.
+/// The discrimination plane: Hunt-Crossley K against eta, or against n where no eta was
+/// measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plane {
+    KEta,
+    KN,
+}
+
+impl Plane {
+    /// The feature on the vertical axis.
+    pub fn y_feature(self) -> skills::policy::Feature {
+        match self {
+            Plane::KEta => skills::policy::Feature::HcEtaPaS,
+            Plane::KN => skills::policy::Feature::HcN,
+        }
+    }
+
+    /// The figure's file name in a run's output folder.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            Plane::KEta => "k_eta.svg",
+            Plane::KN => "k_n.svg",
+        }
+    }
+
+    fn title(self) -> &'static str {
+        match self {
+            Plane::KEta => "K-eta plane",
+            Plane::KN => "K-n plane (no eta measured)",
+        }
+    }
+
+    fn y_label(self) -> &'static str {
+        match self {
+            Plane::KEta => "Hunt-Crossley eta [Pa s]",
+            Plane::KN => "Hunt-Crossley n [-]",
+        }
+    }
+}
+
+/// One object on the plane.
 #[derive(Clone, Debug, PartialEq)]
-pub struct KEtaPoint {
+pub struct PlanePoint {
     /// The class the cell gave the object.
     pub class: String,
     /// Whether that class was the expected one (drawn as a filled dot; wrong ones as a cross).
     pub correct: bool,
     pub k_pa: f64,
-    pub eta_pa_s: f64,
+    /// eta (Pa s) or n, as the plane says.
+    pub y: f64,
 }
 
-/// A policy box on the K-eta plane; `None` bounds extend to the edge of the plot.
+/// A policy box on the plane; `None` bounds extend to the edge of the plot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClassBox {
     pub class: String,
     pub k_pa: (Option<f64>, Option<f64>),
-    pub eta_pa_s: (Option<f64>, Option<f64>),
+    pub y: (Option<f64>, Option<f64>),
     /// The box's ranges on other features (`hc_n [1.45, inf)`): boxes that overlap on the
     /// plane are told apart by these.
     pub also: Vec<String>,
@@ -45,27 +87,28 @@ const PALETTE: [&str; 8] = [
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
 ];
 
-/// The policy's boxes projected on the K-eta plane: one box per match box that names
-/// `hc_k_pa` or `hc_eta_pa_s` (a feature it does not name spans the whole axis).
-pub fn class_boxes(policy: &skills::policy::Policy) -> Vec<ClassBox> {
+/// The policy's boxes projected on `plane`: one box per match box that names `hc_k_pa` or the
+/// plane's other feature (a feature it does not name spans the whole axis).
+pub fn class_boxes(policy: &skills::policy::Policy, plane: Plane) -> Vec<ClassBox> {
     use skills::policy::Feature;
+    let y_feature = plane.y_feature();
     let mut boxes = Vec::new();
     for class in policy.classes() {
         for b in class.boxes() {
-            let (k, eta) = (b.range(Feature::HcKPa), b.range(Feature::HcEtaPaS));
-            if k.is_none() && eta.is_none() {
+            let (k, y) = (b.range(Feature::HcKPa), b.range(y_feature));
+            if k.is_none() && y.is_none() {
                 continue;
             }
             let also = b
                 .ranges()
                 .iter()
-                .filter(|(f, _)| !matches!(f, Feature::HcKPa | Feature::HcEtaPaS))
+                .filter(|(f, _)| **f != Feature::HcKPa && **f != y_feature)
                 .map(|(f, r)| format!("{f} {r}"))
                 .collect();
             boxes.push(ClassBox {
                 class: class.id().to_string(),
                 k_pa: k.map_or((None, None), |r| (r.min(), r.max())),
-                eta_pa_s: eta.map_or((None, None), |r| (r.min(), r.max())),
+                y: y.map_or((None, None), |r| (r.min(), r.max())),
                 also,
             });
         }
@@ -293,7 +336,7 @@ pub fn stress_strain_svg(curves: &[Curve]) -> String {
 }
 
 /// The K-eta plane (log-log): policy boxes, then every object, with a legend.
-pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
+pub fn plane_svg(points: &[PlanePoint], boxes: &[ClassBox], plane: Plane) -> String {
     let classes = sorted_classes(
         points
             .iter()
@@ -302,11 +345,9 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
     );
     let (left, top, w, h) = (80.0, 40.0, 560.0, 420.0);
     let mut svg = header(left + w + 170.0, top + h + 60.0);
-    let plotted: Vec<&KEtaPoint> = points
+    let plotted: Vec<&PlanePoint> = points
         .iter()
-        .filter(|p| {
-            p.k_pa > 0.0 && p.eta_pa_s > 0.0 && p.k_pa.is_finite() && p.eta_pa_s.is_finite()
-        })
+        .filter(|p| p.k_pa > 0.0 && p.y > 0.0 && p.k_pa.is_finite() && p.y.is_finite())
         .collect();
     let bounds = |f: fn(&ClassBox) -> (Option<f64>, Option<f64>)| {
         boxes.iter().flat_map(move |b| {
@@ -322,24 +363,27 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
             .filter(|v| *v > 0.0),
     )
     .unwrap_or((1e3, 1e6));
-    let eta_range = finite_range(
+    let y_range = finite_range(
         plotted
             .iter()
-            .map(|p| p.eta_pa_s)
-            .chain(bounds(|b| b.eta_pa_s))
+            .map(|p| p.y)
+            .chain(bounds(|b| b.y))
             .filter(|v| *v > 0.0),
     )
-    .unwrap_or((1e2, 1e6));
+    .unwrap_or(match plane {
+        Plane::KEta => (1e2, 1e6),
+        Plane::KN => (0.1, 10.0),
+    });
     let x = Axis::new(k_range.0 / 2.0, k_range.1 * 2.0, left, left + w, true);
-    let y = Axis::new(eta_range.0 / 2.0, eta_range.1 * 2.0, top + h, top, true);
+    let y = Axis::new(y_range.0 / 2.0, y_range.1 * 2.0, top + h, top, true);
     // Bottom-left corners labelled so far, to stack the labels of boxes that share one.
     let mut corners: Vec<(f64, f64)> = Vec::new();
     for b in boxes {
         let colour = colour_of(&classes, &b.class);
         let x0 = b.k_pa.0.map_or(left, |v| x.px(v));
         let x1 = b.k_pa.1.map_or(left + w, |v| x.px(v));
-        let y0 = b.eta_pa_s.0.map_or(top + h, |v| y.px(v));
-        let y1 = b.eta_pa_s.1.map_or(top, |v| y.px(v));
+        let y0 = b.y.0.map_or(top + h, |v| y.px(v));
+        let y1 = b.y.1.map_or(top, |v| y.px(v));
         let _ = writeln!(
             svg,
             r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}" fill-opacity="0.12" stroke="{colour}" stroke-dasharray="4 3"/>"#,
@@ -373,18 +417,19 @@ pub fn k_eta_svg(points: &[KEtaPoint], boxes: &[ClassBox]) -> String {
         &x,
         &y,
         "Hunt-Crossley K [Pa]",
-        "Hunt-Crossley eta [Pa s]",
+        plane.y_label(),
         &match points.len() - plotted.len() {
-            0 => format!("K-eta plane ({} objects)", plotted.len()),
+            0 => format!("{} ({} objects)", plane.title(), plotted.len()),
             off => format!(
-                "K-eta plane ({} objects; {off} without a positive K and eta are off the log axes)",
+                "{} ({} objects; {off} without positive values are off the log axes)",
+                plane.title(),
                 plotted.len()
             ),
         },
     );
     for p in &plotted {
         let colour = colour_of(&classes, &p.class);
-        let (px, py) = (x.px(p.k_pa), y.px(p.eta_pa_s));
+        let (px, py) = (x.px(p.k_pa), y.px(p.y));
         if p.correct {
             let _ = writeln!(
                 svg,
@@ -479,34 +524,34 @@ mod tests {
     }
 
     #[test]
-    fn k_eta_draws_boxes_points_and_marks_wrong_ones() {
+    fn the_plane_draws_boxes_points_and_marks_wrong_ones() {
         let points = vec![
-            KEtaPoint {
+            PlanePoint {
                 class: "paper".into(),
                 correct: true,
                 k_pa: 15e3,
-                eta_pa_s: 27e3,
+                y: 27e3,
             },
-            KEtaPoint {
+            PlanePoint {
                 class: "plastic".into(),
                 correct: false,
                 k_pa: 18e3,
-                eta_pa_s: 1.5e3,
+                y: 1.5e3,
             },
-            KEtaPoint {
+            PlanePoint {
                 class: "unknown".into(),
                 correct: false,
                 k_pa: f64::NAN,
-                eta_pa_s: 1.0,
+                y: 1.0,
             },
         ];
         let boxes = vec![ClassBox {
             class: "paper".into(),
             k_pa: (Some(1e4), Some(1.6e4)),
-            eta_pa_s: (Some(1e4), None),
+            y: (Some(1e4), None),
             also: vec!["hc_n [0.15, 0.58]".into()],
         }];
-        let svg = k_eta_svg(&points, &boxes);
+        let svg = plane_svg(&points, &boxes, Plane::KEta);
         assert_eq!(svg.matches("stroke-dasharray").count(), 1);
         assert!(
             svg.contains(">paper, hc_n [0.15, 0.58]</text>"),
@@ -518,9 +563,7 @@ mod tests {
             "one wrong point drawn as a cross"
         );
         assert!(
-            svg.contains(
-                "K-eta plane (2 objects; 1 without a positive K and eta are off the log axes)"
-            ),
+            svg.contains("K-eta plane (2 objects; 1 without positive values are off the log axes)"),
             "the NaN point is left out, and counted"
         );
     }
