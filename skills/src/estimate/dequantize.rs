@@ -25,9 +25,9 @@ const ON_GRID_COUNTS: f64 = 1e-6;
 
 /// The readings as whole counts of `step`, or `None` if any is not within [`ON_GRID_COUNTS`]
 /// of one (the signal was not read in counts, or was already processed).
-pub fn as_counts(values: &[f64], step: f64) -> Option<Vec<f64>> {
+pub fn as_counts(values: impl IntoIterator<Item = f64>, step: f64) -> Option<Vec<f64>> {
     values
-        .iter()
+        .into_iter()
         .map(|v| {
             let counts = v / step;
             ((counts - counts.round()).abs() <= ON_GRID_COUNTS).then_some(counts.round())
@@ -157,10 +157,10 @@ mod tests {
     #[test]
     fn readings_off_the_grid_are_not_counts() {
         assert_eq!(
-            as_counts(&[0.0, 0.01, 0.03], 0.01),
+            as_counts([0.0, 0.01, 0.03], 0.01),
             Some(vec![0.0, 1.0, 3.0])
         );
-        assert_eq!(as_counts(&[0.0, 0.0123], 0.01), None);
+        assert_eq!(as_counts([0.0, 0.0123], 0.01), None);
     }
 
     #[test]

@@ -34,6 +34,8 @@ pub(crate) mod synth;
 #[cfg(test)]
 mod tests;
 
+use std::borrow::Cow;
+
 use robots::device::{contact_area_mm2, Device, RawSample};
 use serde::Serialize;
 
@@ -222,14 +224,20 @@ fn estimate_curve(
         curve.l0_mm,
         opts.device,
     );
-    let mut curve_forces_n = forces_n[contact..end].to_vec();
-    if let Some(rebuilt) = rebuilt {
-        for (f, r) in curve_forces_n.iter_mut().zip(&rebuilt) {
-            *f = r.unwrap_or(*f);
+    // The readings, or for a rebuilt current the rebuilt force where the steps pin it down.
+    let curve_forces_n: Cow<[f64]> = match rebuilt {
+        Some(rebuilt) => {
+            let merged: Vec<f64> = forces_n[contact..end]
+                .iter()
+                .zip(&rebuilt)
+                .map(|(f, r)| r.unwrap_or(*f))
+                .collect();
+            curve.stress_pa = merged.iter().map(|f| f / curve.area_m2).collect();
+            curve.pinned = Some(rebuilt.iter().map(Option::is_some).collect());
+            Cow::Owned(merged)
         }
-        curve.stress_pa = curve_forces_n.iter().map(|f| f / curve.area_m2).collect();
-        curve.pinned = Some(rebuilt.iter().map(Option::is_some).collect());
-    }
+        None => Cow::Borrowed(&forces_n[contact..end]),
+    };
     let (comp_strain, comp_stress) = curve.compression();
     let linear = moduli::linear_modulus(comp_strain, comp_stress);
     let local = moduli::local_moduli(
@@ -289,8 +297,7 @@ fn rebuilt_forces_n(
         return None;
     }
     let step_a = robots::device::robotiq_2f85::CURRENT_RESOLUTION_A;
-    let currents: Vec<f64> = samples.iter().map(|s| s.effort).collect();
-    let counts = dequantize::as_counts(&currents, step_a)?;
+    let counts = dequantize::as_counts(samples.iter().map(|s| s.effort), step_a)?;
     let strain: Vec<f64> = samples
         .iter()
         .map(|s| (l0_mm - s.width_mm) / l0_mm)
