@@ -141,3 +141,41 @@ fn online_full_squeeze(bencher: Bencher) {
         online.finish().ok()
     });
 }
+
+/// One file of the `sortcell estimate` benchmark set (BENCHMARKS.md): the simulated small box
+/// squeezed at 1.6 mm/s with the force readout (1,241 samples), as CSV text.
+fn benchmark_file() -> String {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/materials.yaml");
+    let yaml = std::fs::read_to_string(path).unwrap_or_default();
+    let library = robots::sim::material::MaterialLibrary::from_yaml_str(&yaml);
+    let material = library.as_ref().ok().and_then(|l| l.get("small_box"));
+    let Some(material) = material else {
+        panic!("{path}: no small_box material");
+    };
+    let Ok((_, samples)) = robots::sim::simulate_squeeze(material, Device::Force, 1.6, 1) else {
+        panic!("the small box squeeze failed");
+    };
+    let mut text = String::new();
+    let _ = skills::recording::write_csv("force_n", &samples, &mut text);
+    text
+}
+
+/// Parsing one benchmark-set file.
+#[divan::bench]
+fn file_parse(bencher: Bencher) {
+    let text = benchmark_file();
+    assert!(skills::recording::parse_csv(&text).is_ok_and(|r| r.samples.len() > 1000));
+    bencher.bench(|| skills::recording::parse_csv(black_box(&text)));
+}
+
+/// Estimating one parsed benchmark-set file (thickness given, as in the benchmark).
+#[divan::bench]
+fn file_estimate(bencher: Bencher) {
+    let text = benchmark_file();
+    let Ok(recording) = skills::recording::parse_csv(&text) else {
+        panic!("the benchmark file does not parse");
+    };
+    let opts = options();
+    assert!(estimate(&recording.samples, &opts).is_ok_and(|e| e.hunt_crossley.is_some()));
+    bencher.bench(|| estimate(black_box(&recording.samples), black_box(&opts)));
+}

@@ -6,6 +6,10 @@
 //!   last `window / 2` samples evaluate the polynomial fitted to the first / last full window
 //!   (scipy's `mode='interp'`), so a polynomial of degree <= order is reproduced everywhere.
 //!
+//! - A first derivative of order 1 or 2 has the centred row `k / sum k²` (k = -h..h): the
+//!   interior then runs on two running sums ([`ramp_interior`]), O(1) per sample instead of
+//!   O(window), re-anchored every [`RESYNC`] samples so that rounding cannot drift.
+//!
 //! Derivatives are per index step (`d^k y / di^k`); for time series divide by the matching
 //! derivative of the time stamps (chain rule), which also handles mildly non-uniform sampling.
 
@@ -31,6 +35,8 @@ pub struct SavGol {
     window: usize,
     /// Row `j` holds the weights that evaluate the fitted polynomial at position `j` of a window.
     weights: Vec<f64>,
+    /// `1 / sum k²` when the centred row is `k / sum k²` (first derivative, order <= 2).
+    ramp: Option<f64>,
 }
 
 impl SavGol {
@@ -70,7 +76,17 @@ impl SavGol {
                 }
             }
         }
-        Ok(Self { window, weights })
+        // The odd basis u is orthogonal to 1 and u² on the symmetric window, so the centre's
+        // slope is sum(k y_k) / sum(k²) for orders 1 and 2.
+        let ramp = (deriv == 1 && order <= 2).then(|| {
+            let h = half as f64;
+            3.0 / (h * (h + 1.0) * (2.0 * h + 1.0))
+        });
+        Ok(Self {
+            window,
+            weights,
+            ramp,
+        })
     }
 
     /// The window length in samples.
@@ -110,16 +126,64 @@ impl SavGol {
         }
         let half = m / 2;
         let row = |j: usize| &self.weights[j * m..(j + 1) * m];
+        // Centres whose window lies inside the series.
+        let last = first + out.len();
+        let inner_start = first.max(half).min(last);
+        let inner = inner_start..last.min(n - half).max(inner_start);
         for (i, o) in (first..).zip(out.iter_mut()) {
-            *o = if i < half {
-                dot(row(i), &ys[..m])
+            if i < half {
+                *o = dot(row(i), &ys[..m]);
             } else if i + half >= n {
-                dot(row(i + m - n), &ys[n - m..])
-            } else {
-                dot(row(half), &ys[i - half..i - half + m])
-            };
+                *o = dot(row(i + m - n), &ys[n - m..]);
+            }
+        }
+        let inner_out = &mut out[inner.start - first..inner.end - first];
+        match self.ramp {
+            Some(c) => ramp_interior(ys, half, c, inner.start, inner_out),
+            None => {
+                for (i, o) in inner.zip(inner_out.iter_mut()) {
+                    *o = dot(row(half), &ys[i - half..i - half + m]);
+                }
+            }
         }
         Ok(())
+    }
+}
+
+/// Samples between re-anchorings of the running sums of [`ramp_interior`].
+pub const RESYNC: usize = 64;
+
+/// `c sum_k k y[i+k]` (k = -half..half) for the interior centres `first..first + out.len()`.
+/// The sums `S0 = sum y` and `S1 = sum k y` (of `y` minus the anchor's value, which the
+/// derivative does not see) slide by `S1 += (h+1) y[i-h] + h y[i+h+1] - S0`,
+/// `S0 += y[i+h+1] - y[i-h]`, and are summed afresh at every centre `half + j RESYNC`. The
+/// anchors are fixed in the series, so a range gives exactly that slice of the whole.
+fn ramp_interior(ys: &[f64], half: usize, c: f64, first: usize, out: &mut [f64]) {
+    if out.is_empty() {
+        return;
+    }
+    let end = first + out.len();
+    let mut anchor = half + (first.saturating_sub(half)) / RESYNC * RESYNC;
+    let (h, h1) = (half as f64, (half + 1) as f64);
+    while anchor < end {
+        let block_end = (anchor + RESYNC).min(end);
+        let offset = ys[anchor];
+        let (mut s0, mut s1) = (0.0, 0.0);
+        for (k, y) in ys[anchor - half..=anchor + half].iter().enumerate() {
+            s0 += y - offset;
+            s1 += (k as f64 - h) * (y - offset);
+        }
+        for centre in anchor..block_end {
+            if centre >= first {
+                out[centre - first] = c * s1;
+            }
+            if centre + 1 < block_end {
+                let (old, new) = (ys[centre - half] - offset, ys[centre + half + 1] - offset);
+                s1 += h1 * old + h * new - s0;
+                s0 += new - old;
+            }
+        }
+        anchor = block_end;
     }
 }
 
@@ -243,6 +307,25 @@ mod tests {
             for (i, o) in out.iter().enumerate() {
                 let e = poly(&dc, i as f64 / n as f64) * per_index;
                 prop_assert!((o - e).abs() < 1e-9 * (1.0 + e.abs()), "i={i} {o} vs {e}");
+            }
+        }
+
+        #[test]
+        fn running_sums_match_the_direct_weights(
+            half in 1usize..20,
+            ys in proptest::collection::vec(-100.0f64..100.0, 41..3000),
+            offset in -1e3f64..1e3,
+        ) {
+            // The ramp path against the dot product with the QR-built centred row.
+            let f = SavGol::new(2 * half + 1, 2, 1).unwrap();
+            prop_assert!(f.ramp.is_some());
+            let ys: Vec<f64> = ys.iter().map(|y| y + offset).collect();
+            let ramp = f.apply(&ys).unwrap();
+            let m = f.window;
+            let centre = &f.weights[half * m..(half + 1) * m];
+            for i in half..ys.len() - half {
+                let direct = dot(centre, &ys[i - half..=i + half]);
+                prop_assert!((ramp[i] - direct).abs() < 1e-10, "i={i} {} vs {direct}", ramp[i]);
             }
         }
 
