@@ -97,7 +97,7 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
             found: header.to_string(),
         })?;
     let names = [COLUMNS[0], COLUMNS[1], column.name()];
-    let mut samples = Vec::with_capacity(text.len() / 28);
+    let mut samples = Vec::with_capacity(text.len() / 24);
     let mut last_line = 1;
     let mut pos = header_end + 1;
     let mut line_no = 1;
@@ -419,6 +419,33 @@ mod tests {
             };
             let std: f64 = cell.parse().unwrap();
             proptest::prop_assert_eq!(parse_cell(&cell).map(f64::to_bits), Some(std.to_bits()), "{}", cell);
+        }
+
+        #[test]
+        fn digit_runs_of_any_length_and_any_following_byte(
+            sign in "[-+]?",
+            int in "[0-9]{0,24}",
+            frac in proptest::option::of("[0-9]{0,24}"),
+            after in "((,|\\n|\\r\\n|e5|x|:|/)[0-9,.]{0,12})?",
+        ) {
+            // Whatever follows the number, the fast path reads exactly the number or declines.
+            let number = match &frac {
+                Some(f) => format!("{sign}{int}.{f}"),
+                None => format!("{sign}{int}"),
+            };
+            let text = format!("{number}{after}");
+            let digits = int.len() + frac.as_ref().map_or(0, String::len);
+            let exponent = after.starts_with('e');
+            match fast_decimal(text.as_bytes()) {
+                Some((value, len)) => {
+                    proptest::prop_assert_eq!(len, number.len(), "{}", text);
+                    let std: f64 = number.parse().unwrap();
+                    proptest::prop_assert_eq!(value.to_bits(), std.to_bits(), "{}", text);
+                }
+                // Declined: no digit, an exponent, or more than 15 digits (the fast path
+                // takes every plain decimal of up to 15 digits).
+                None => proptest::prop_assert!(digits == 0 || exponent || digits > 15, "{}", text),
+            }
         }
 
         #[test]

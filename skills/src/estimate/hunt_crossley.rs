@@ -3,7 +3,8 @@
 //! - [`HuntCrossley`]: `K` (Pa), `eta` (Pa s, `None` without a rate), `n` and R² (stress space).
 //! - [`hunt_crossley_stress_pa`]: the model.
 //! - [`fit_hunt_crossley`]: initial guess from the log form, then Levenberg-Marquardt
-//!   ([`super::lm`]) on the stress residuals. Without a rate (RG6, or no release to separate
+//!   ([`super::lm`]) on the stress residuals; R² from the solver's final cost (its sum of
+//!   squared residuals). Without a rate (RG6, or no release to separate
 //!   `eta` from `K`) it fits `stress = K strain^n` and reports no `eta`.
 //!
 //! Log form: `ln stress = ln K + n ln strain + ln(1 + (eta/K) rate)`
@@ -14,8 +15,9 @@
 use nalgebra::{SVector, Vector2, Vector3};
 use serde::Serialize;
 
+use super::exp::exp_scaled_into;
 use super::lm::{levenberg_marquardt, NormalEquations};
-use super::ols::{r_squared, NormalSums};
+use super::ols::{r_squared_of_cost, NormalSums};
 use super::{strain_span, MIN_FIT_SAMPLES, MIN_STRAIN_SPAN};
 
 /// Largest exponent accepted from a fit (the study's plastics reach about 5.4).
@@ -79,22 +81,18 @@ fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCr
         return None;
     }
     let scale = Vector3::new(k0, eta0.abs().max(0.01 * k0 / max_rate), 1.0);
+    let mut powers = vec![0.0; ln_strain.len()];
     let sol = levenberg_marquardt(Vector3::new(k0, eta0, n0), scale, MAX_ITERATIONS, |p| {
         let (k, eta, n) = (p[0], p[1], p[2]);
-        let mut ne = NormalEquations::default();
-        for ((&l, &s), &r) in ln_strain.iter().zip(stress).zip(rate) {
-            let e = (n * l).exp();
+        exp_scaled_into(n, ln_strain, &mut powers);
+        Some(NormalEquations::sum_rows(powers.len(), |i| {
+            let (e, l, r) = (powers[i], ln_strain[i], rate[i]);
             let visco = k + eta * r;
-            ne.push(e * visco - s, [e, e * r, l * e * visco]);
-        }
-        Some(ne)
+            (e * visco - stress[i], [e, e * r, l * e * visco])
+        }))
     })?;
     let (k, eta, n) = (sol.params[0], sol.params[1], sol.params[2]);
-    let fitted = ln_strain
-        .iter()
-        .zip(rate)
-        .map(|(&l, &r)| (n * l).exp() * (k + eta * r));
-    finish(k, Some(eta), n, r_squared(stress, fitted)?)
+    finish(k, Some(eta), n, r_squared_of_cost(stress, sol.cost)?)
 }
 
 fn fit_elastic(ln_strain: &[f64], stress: &[f64]) -> Option<HuntCrossley> {
@@ -110,23 +108,22 @@ fn fit_elastic(ln_strain: &[f64], stress: &[f64]) -> Option<HuntCrossley> {
     if !k0.is_finite() {
         return None;
     }
+    let mut powers = vec![0.0; ln_strain.len()];
     let sol = levenberg_marquardt(
         Vector2::new(k0, n0),
         Vector2::new(k0, 1.0),
         MAX_ITERATIONS,
         |p: &SVector<f64, 2>| {
             let (k, n) = (p[0], p[1]);
-            let mut ne = NormalEquations::default();
-            for (&l, &s) in ln_strain.iter().zip(stress) {
-                let e = (n * l).exp();
-                ne.push(e * k - s, [e, l * e * k]);
-            }
-            Some(ne)
+            exp_scaled_into(n, ln_strain, &mut powers);
+            Some(NormalEquations::sum_rows(powers.len(), |i| {
+                let (e, l) = (powers[i], ln_strain[i]);
+                (e * k - stress[i], [e, l * e * k])
+            }))
         },
     )?;
     let (k, n) = (sol.params[0], sol.params[1]);
-    let fitted = ln_strain.iter().map(|&l| (n * l).exp() * k);
-    finish(k, None, n, r_squared(stress, fitted)?)
+    finish(k, None, n, r_squared_of_cost(stress, sol.cost)?)
 }
 
 fn finish(k_pa: f64, eta_pa_s: Option<f64>, n: f64, r2: f64) -> Option<HuntCrossley> {

@@ -39,6 +39,27 @@ impl<const N: usize> NormalEquations<N> {
         self.cost += r * r;
     }
 
+    /// The sums over rows `0..len` (`row(i)` = residual and gradient), in two interleaved
+    /// partial sums so that the additions of consecutive rows do not wait on each other.
+    pub fn sum_rows(len: usize, row: impl Fn(usize) -> (f64, [f64; N])) -> Self {
+        let (mut even, mut odd) = (Self::default(), Self::default());
+        for i in (0..len / 2).map(|i| 2 * i) {
+            let (r, j) = row(i);
+            even.push(r, j);
+            let (r, j) = row(i + 1);
+            odd.push(r, j);
+        }
+        if len % 2 == 1 {
+            let (r, j) = row(len - 1);
+            even.push(r, j);
+        }
+        Self {
+            jtj: even.jtj + odd.jtj,
+            jtr: even.jtr + odd.jtr,
+            cost: even.cost + odd.cost,
+        }
+    }
+
     /// `J^T J` in full (mirrors the upper triangle).
     pub fn jtj_full(&self) -> SMatrix<f64, N, N> {
         SMatrix::from_fn(|i, j| self.jtj[(i.min(j), i.max(j))])

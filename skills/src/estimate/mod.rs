@@ -6,7 +6,8 @@
 //! - [`curve`]: strain `(L0 - w)/L0`, stress `F/A`, strain rate from a Savitzky-Golay derivative.
 //! - [`savgol`]: Savitzky-Golay smoothing/derivatives (any odd window and order, fitted edges).
 //! - [`moduli`]: local moduli at 0/5/40/70 % strain (fixed window or the R² sweep), linear modulus.
-//! - [`kelvin_voigt`], [`hunt_crossley`]: the viscoelastic fits ([`lm`]: Levenberg-Marquardt).
+//! - [`kelvin_voigt`], [`hunt_crossley`]: the viscoelastic fits ([`lm`]: Levenberg-Marquardt;
+//!   [`exp`]: a vectorisable `exp` for its `strain^n`).
 //! - [`hysteresis`]: dissipated loop energy, and `eta` from energy versus speed.
 //! - [`online`]: the same estimate fed one sample at a time, with a cheap running estimate.
 //! - [`summary`]: the JSON view the CLI prints.
@@ -20,6 +21,7 @@ pub mod contact;
 pub mod curve;
 pub mod dequantize;
 pub mod error;
+pub mod exp;
 pub mod hunt_crossley;
 pub mod hysteresis;
 pub mod kelvin_voigt;

@@ -155,15 +155,18 @@ impl<const N: usize> NormalSums<N> {
 /// Coefficient of determination `1 - SS_res / SS_tot` of predictions `fitted` for data `ys`.
 /// A constant `ys` gives 1 when matched exactly and 0 otherwise; empty input gives `None`.
 pub fn r_squared(ys: &[f64], fitted: impl Iterator<Item = f64>) -> Option<f64> {
+    let ss_res = ys.iter().zip(fitted).map(|(&y, f)| (y - f) * (y - f)).sum();
+    r_squared_of_cost(ys, ss_res)
+}
+
+/// [`r_squared`] from the residual sum of squares `ss_res` of a fit to `ys` (as a
+/// least-squares solver reports it).
+pub fn r_squared_of_cost(ys: &[f64], ss_res: f64) -> Option<f64> {
     if ys.is_empty() {
         return None;
     }
     let mean = ys.iter().sum::<f64>() / ys.len() as f64;
-    let (mut ss_res, mut ss_tot) = (0.0, 0.0);
-    for (&y, f) in ys.iter().zip(fitted) {
-        ss_res += (y - f) * (y - f);
-        ss_tot += (y - mean) * (y - mean);
-    }
+    let ss_tot: f64 = ys.iter().map(|&y| (y - mean) * (y - mean)).sum();
     if ss_tot > 0.0 {
         Some(1.0 - ss_res / ss_tot)
     } else if ss_res == 0.0 {
