@@ -1,8 +1,8 @@
 //! `sortcell estimate FILE...`: one JSON line per squeeze recording.
 //!
 //! Files are estimated in chunks of [`CHUNK_FILES`] on every core (each thread reads into its
-//! own reused buffer) and each chunk's results are written in the files' order before the next
-//! chunk starts, so thousands of files stream in bounded memory in one process. A bad file
+//! own reused buffer and serialises its own lines) and each chunk's lines are written in the
+//! files' order before the next chunk starts, so thousands of files stream in bounded memory in one process. A bad file
 //! prints `{"file", "error"}` (naming the line where there is one) and the rest go on; the exit
 //! code is then 1.
 
@@ -13,8 +13,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{anyhow, bail, Context};
 use clap::Args as ClapArgs;
 use robots::device::Device;
-use serde_json::{json, Map, Value};
-use skills::estimate::{estimate, EstimateError, EstimateOptions};
+use serde::Serialize;
+use serde_json::json;
+use skills::estimate::{estimate, EstimateError, EstimateOptions, EstimateSummary};
 use skills::policy::Policy;
 use skills::recording::parse_csv;
 
@@ -69,12 +70,27 @@ fn estimate_error_text(error: &EstimateError) -> String {
     }
 }
 
+/// One output line of a good file, in the order the README documents.
+#[derive(Serialize)]
+struct EstimateLine<'a> {
+    file: &'a str,
+    device: &'a str,
+    #[serde(flatten)]
+    summary: EstimateSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    class: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bin: Option<&'a str>,
+}
+
+/// Estimates one recording's text: its JSON line.
 fn estimate_file(
+    file: &str,
     text: &str,
     base: &EstimateOptions,
     forced: Option<Device>,
     policy: Option<&Policy>,
-) -> Result<Value, String> {
+) -> Result<String, String> {
     let recording = parse_csv(text).map_err(|e| e.to_string())?;
     let from_header = if recording.column.name() == "current_a" {
         Device::Robotiq2F85
@@ -98,17 +114,15 @@ fn estimate_file(
         ..base.clone()
     };
     let e = estimate(&recording.samples, &opts).map_err(|e| estimate_error_text(&e))?;
-    let mut out = Map::new();
-    out.insert("device".into(), json!(device.name()));
-    if let Value::Object(fields) = serde_json::to_value(e.summary()).map_err(|e| e.to_string())? {
-        out.extend(fields);
-    }
-    if let Some(policy) = policy {
-        let c = policy.classify(&e);
-        out.insert("class".into(), json!(c.class));
-        out.insert("bin".into(), json!(c.bin));
-    }
-    Ok(Value::Object(out))
+    let classification = policy.map(|p| p.classify(&e));
+    let line = EstimateLine {
+        file,
+        device: device.name(),
+        summary: e.summary(),
+        class: classification.as_ref().map(|c| c.class.as_str()),
+        bin: classification.as_ref().map(|c| c.bin.as_str()),
+    };
+    serde_json::to_string(&line).map_err(|e| e.to_string())
 }
 
 /// Files estimated between two writes: bounds the results held in memory.
@@ -122,7 +136,7 @@ fn estimate_path(
     base: &EstimateOptions,
     forced: Option<Device>,
     policy: Option<&Policy>,
-) -> (Value, bool) {
+) -> (String, bool) {
     text.clear();
     let read = if file == "-" {
         std::io::stdin().lock().read_to_string(text).map(|_| ())
@@ -133,16 +147,10 @@ fn estimate_path(
     };
     match read
         .map_err(|e| format!("cannot read: {e}"))
-        .and_then(|()| estimate_file(text, base, forced, policy))
+        .and_then(|()| estimate_file(file, text, base, forced, policy))
     {
-        Ok(Value::Object(fields)) => {
-            let mut out = Map::new();
-            out.insert("file".into(), json!(file));
-            out.extend(fields);
-            (Value::Object(out), true)
-        }
-        Ok(other) => (other, true),
-        Err(error) => (json!({"file": file, "error": error}), false),
+        Ok(line) => (line, true),
+        Err(error) => (json!({"file": file, "error": error}).to_string(), false),
     }
 }
 
@@ -154,7 +162,7 @@ fn estimate_chunk(
     base: &EstimateOptions,
     forced: Option<Device>,
     policy: Option<&Policy>,
-) -> Vec<(Value, bool)> {
+) -> Vec<(String, bool)> {
     let next = AtomicUsize::new(0);
     let work = || {
         let mut text = String::new();
@@ -167,7 +175,7 @@ fn estimate_chunk(
             done.push((index, estimate_path(file, &mut text, base, forced, policy)));
         }
     };
-    let mut results: Vec<(usize, (Value, bool))> = std::thread::scope(|scope| {
+    let mut results: Vec<(usize, (String, bool))> = std::thread::scope(|scope| {
         let helpers: Vec<_> = (1..workers.min(files.len()))
             .map(|_| scope.spawn(work))
             .collect();
