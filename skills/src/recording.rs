@@ -242,6 +242,7 @@ fn parse_cell(cell: &str) -> Option<f64> {
 /// `m <= 2^53` and at most 22 of them after the point. Then `m` and `10^f` are exact in `f64`
 /// and `m / 10^f` is one correctly rounded division: the value the standard parser returns for
 /// the same text. `None` otherwise (the caller falls back to the standard parser).
+#[inline(always)]
 fn fast_decimal(bytes: &[u8]) -> Option<(f64, usize)> {
     const POW10: [f64; 23] = [
         1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,

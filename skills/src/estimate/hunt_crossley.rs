@@ -15,7 +15,7 @@
 use nalgebra::{SVector, Vector2, Vector3};
 use serde::Serialize;
 
-use super::exp::exp_scaled_into;
+use super::fastmath::{exp_scaled_into, ln_into};
 use super::lm::{levenberg_marquardt, NormalEquations};
 use super::ols::{r_squared_of_cost, NormalSums};
 use super::{strain_span, MIN_FIT_SAMPLES, MIN_STRAIN_SPAN};
@@ -58,7 +58,8 @@ pub fn fit_hunt_crossley(
     {
         return None;
     }
-    let ln_strain: Vec<f64> = strain.iter().map(|e| e.ln()).collect();
+    let mut ln_strain = vec![0.0; strain.len()];
+    ln_into(strain, &mut ln_strain);
     match rate_per_s {
         Some(rate) => fit_viscous(&ln_strain, stress_pa, rate),
         None => fit_elastic(&ln_strain, stress_pa),
@@ -66,10 +67,12 @@ pub fn fit_hunt_crossley(
 }
 
 fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCrossley> {
+    let mut ln_stress = vec![0.0; stress.len()];
+    ln_into(stress, &mut ln_stress);
     let mut log_form = NormalSums::<3>::default();
-    for ((&l, &s), &r) in ln_strain.iter().zip(stress).zip(rate) {
+    for (((&l, &s), &r), &ln_s) in ln_strain.iter().zip(stress).zip(rate).zip(&ln_stress) {
         if s > 0.0 {
-            log_form.push([1.0, l, r], s.ln(), s * s);
+            log_form.push([1.0, l, r], ln_s, s * s);
         }
     }
     let b = log_form.solve()?;
@@ -96,10 +99,12 @@ fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCr
 }
 
 fn fit_elastic(ln_strain: &[f64], stress: &[f64]) -> Option<HuntCrossley> {
+    let mut ln_stress = vec![0.0; stress.len()];
+    ln_into(stress, &mut ln_stress);
     let mut log_form = NormalSums::<2>::default();
-    for (&l, &s) in ln_strain.iter().zip(stress) {
+    for ((&l, &s), &ln_s) in ln_strain.iter().zip(stress).zip(&ln_stress) {
         if s > 0.0 {
-            log_form.push([1.0, l], s.ln(), s * s);
+            log_form.push([1.0, l], ln_s, s * s);
         }
     }
     let b = log_form.solve()?;

@@ -66,10 +66,11 @@ impl<const N: usize> NormalEquations<N> {
     }
 }
 
-/// Relative cost decrease below which an accepted step ends the search. Near the minimum the
-/// cost falls quadratically, so the parameters have then moved by about the square root of
-/// it: 1e-9 leaves them within about 1e-5 of the minimum relatively (measured: 1e-10 on the
-/// benchmark recordings against 1e-12) and saves the last, confirming evaluation.
+/// Relative cost decrease below which the search ends: after an accepted step that gained
+/// less, or before evaluating a lightly damped step predicted to gain less. Near the minimum
+/// the cost falls quadratically, so the parameters are then within about the square root of
+/// it of the minimum (relatively; measured 1e-10 on the benchmark recordings against a stop at
+/// 1e-12): well inside one standard error of any fit to noisy data.
 pub const MIN_RELATIVE_GAIN: f64 = 1e-9;
 
 /// Result of a Levenberg-Marquardt run.
@@ -85,8 +86,8 @@ pub struct LmSolution<const N: usize> {
 /// positive); the solver steps in `params / scale`. `eval` returns the normal equations at a
 /// point, or `None` where the model is undefined (such a step counts as a failed step).
 ///
-/// Stops when an accepted step lowers the cost by less than [`MIN_RELATIVE_GAIN`], when the
-/// scaled step is below `1e-10`, when the damping exceeds `1e12`, or after `max_iterations`.
+/// Stops when an accepted step lowers the cost by less than [`MIN_RELATIVE_GAIN`] or the next
+/// lightly damped (`lambda <= 1e-3`) step is predicted to, when the scaled step is below `1e-10`, when the damping exceeds `1e12`, or after `max_iterations`.
 pub fn levenberg_marquardt<const N: usize>(
     start: SVector<f64, N>,
     scale: SVector<f64, N>,
@@ -119,6 +120,13 @@ pub fn levenberg_marquardt<const N: usize>(
             }
             continue;
         };
+        // Lightly damped, the step is Gauss-Newton's: when even its predicted decrease (the
+        // linearised model's) is negligible, the point is the minimum; save its evaluation.
+        let predicted = -2.0 * step.dot(&jtr) - (jtj * step).dot(&step);
+        if lambda <= 1e-3 && predicted < MIN_RELATIVE_GAIN * current.cost {
+            converged = true;
+            break;
+        }
         let candidate = params + step.component_mul(&scale);
         match eval(&candidate).filter(|t| t.cost.is_finite() && t.cost <= current.cost) {
             Some(trial) => {

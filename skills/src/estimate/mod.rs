@@ -7,7 +7,7 @@
 //! - [`savgol`]: Savitzky-Golay smoothing/derivatives (any odd window and order, fitted edges).
 //! - [`moduli`]: local moduli at 0/5/40/70 % strain (fixed window or the R² sweep), linear modulus.
 //! - [`kelvin_voigt`], [`hunt_crossley`]: the viscoelastic fits ([`lm`]: Levenberg-Marquardt;
-//!   [`exp`]: a vectorisable `exp` for its `strain^n`).
+//!   [`fastmath`]: vectorisable `exp` and `ln`).
 //! - [`hysteresis`]: dissipated loop energy, and `eta` from energy versus speed.
 //! - [`online`]: the same estimate fed one sample at a time, with a cheap running estimate.
 //! - [`summary`]: the JSON view the CLI prints.
@@ -21,7 +21,7 @@ pub mod contact;
 pub mod curve;
 pub mod dequantize;
 pub mod error;
-pub mod exp;
+pub mod fastmath;
 pub mod hunt_crossley;
 pub mod hysteresis;
 pub mod kelvin_voigt;
