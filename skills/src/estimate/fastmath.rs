@@ -7,6 +7,9 @@
 //! - [`exp_scaled_into`]: `out[i] = exp(n xs[i])`.
 //! - [`ln`]: `ln x` within 2 ulp of [`f64::ln`] for positive normal finite `x` (only);
 //!   [`ln_into`] uses [`f64::ln`] for the other inputs.
+//! - The slice forms run under [`pulp::Arch::dispatch`]: compiled for each instruction set it
+//!   knows (AVX2 + FMA where the CPU has them), chosen at run time; results are the same
+//!   (no fused multiply-add is asked for, so the compiler may not contract).
 //!
 //! `exp`: `x = k ln 2 + r` with `k` the nearest integer to `x / ln 2` (the 1.5·2^52 shifter
 //! rounds it and leaves it in the low bits), `ln 2` split in two (Cody-Waite) so that `r` is
@@ -54,9 +57,11 @@ pub fn exp(x: f64) -> f64 {
 
 /// `out[i] = exp(n * xs[i])` for equal-length slices (a shorter one bounds the loop).
 pub fn exp_scaled_into(n: f64, xs: &[f64], out: &mut [f64]) {
-    for (o, &x) in out.iter_mut().zip(xs) {
-        *o = exp(n * x);
-    }
+    pulp::Arch::new().dispatch(|| {
+        for (o, &x) in out.iter_mut().zip(xs) {
+            *o = exp(n * x);
+        }
+    });
 }
 
 /// `ln x` for a positive, normal, finite `x` (anything else gives a meaningless number: see
@@ -99,9 +104,11 @@ pub fn ln(x: f64) -> f64 {
 /// `out[i] = ln(xs[i])` for equal-length slices (a shorter one bounds the loop): by [`ln`],
 /// then again by [`f64::ln`] where `xs[i]` is not a positive, normal, finite number.
 pub fn ln_into(xs: &[f64], out: &mut [f64]) {
-    for (o, &x) in out.iter_mut().zip(xs) {
-        *o = ln(x);
-    }
+    pulp::Arch::new().dispatch(|| {
+        for (o, &x) in out.iter_mut().zip(xs) {
+            *o = ln(x);
+        }
+    });
     for (o, &x) in out.iter_mut().zip(xs) {
         if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
             *o = x.ln();

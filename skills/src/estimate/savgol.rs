@@ -1,7 +1,8 @@
 //! Savitzky-Golay smoothing and differentiation on a uniform index grid.
 //!
-//! - [`SavGol`]: the filter for one (window, order, derivative) triple: a `window x window`
-//!   table of weights, one row per evaluation position inside a window.
+//! - [`SavGol`]: the filter for one (window, order, derivative) triple: the least-squares
+//!   projection of a window onto the polynomial, and the weights at the window's centre (the
+//!   rows of the other positions, for the edges, are built when needed).
 //! - [`SavGol::apply`]: filters a series. Interior samples use the centred window; the first and
 //!   last `window / 2` samples evaluate the polynomial fitted to the first / last full window
 //!   (scipy's `mode='interp'`), so a polynomial of degree <= order is reproduced everywhere.
@@ -33,8 +34,12 @@ pub enum SavGolError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SavGol {
     window: usize,
-    /// Row `j` holds the weights that evaluate the fitted polynomial at position `j` of a window.
-    weights: Vec<f64>,
+    deriv: usize,
+    /// The least-squares polynomial coefficients (in `u = (j - half) / half`) of a window's
+    /// samples: `a = pinv y`, one row per power.
+    pinv: DMatrix<f64>,
+    /// The weights at the window's centre ([`SavGol::row`] of `half`), used for the interior.
+    centre: Vec<f64>,
     /// `1 / sum k²` when the centred row is `k / sum k²` (first derivative, order <= 2).
     ramp: Option<f64>,
 }
@@ -52,41 +57,51 @@ impl SavGol {
             return Err(SavGolError::DerivTooHigh { deriv, order });
         }
         let half = window / 2;
-        // Positions scaled to [-1, 1] keep the Vandermonde matrix well conditioned.
         let scale = half.max(1) as f64;
-        let u = |j: usize| (j as f64 - half as f64) / scale;
-        let terms = order + 1;
-        let vander = DMatrix::from_fn(window, terms, |j, k| u(j).powi(k as i32));
+        let vander = DMatrix::from_fn(window, order + 1, |j, k| {
+            ((j as f64 - half as f64) / scale).powi(k as i32)
+        });
         // Least-squares coefficients a = P y with P = R^-1 Q^T from the thin QR of V.
         let qr = vander.qr();
-        let r = qr.r();
         let q_t = qr.q().transpose();
-        let pinv = r
+        let pinv = qr
+            .r()
             .solve_upper_triangular(&q_t)
             .ok_or(SavGolError::OrderTooHigh { order, window })?;
-        let index_scale = scale.powi(deriv as i32);
-        let mut weights = vec![0.0; window * window];
-        for (j, row) in weights.chunks_exact_mut(window).enumerate() {
-            // d^deriv/du^deriv of u^k at u_j: k!/(k-deriv)! u^(k-deriv).
-            for k in deriv..terms {
-                let falling: f64 = ((k - deriv + 1)..=k).map(|f| f as f64).product();
-                let c = falling * u(j).powi((k - deriv) as i32) / index_scale;
-                for (w, p) in row.iter_mut().zip(pinv.row(k).iter()) {
-                    *w += c * p;
-                }
-            }
-        }
         // The odd basis u is orthogonal to 1 and u² on the symmetric window, so the centre's
         // slope is sum(k y_k) / sum(k²) for orders 1 and 2.
         let ramp = (deriv == 1 && order <= 2).then(|| {
             let h = half as f64;
             3.0 / (h * (h + 1.0) * (2.0 * h + 1.0))
         });
-        Ok(Self {
+        let mut filter = Self {
             window,
-            weights,
+            deriv,
+            pinv,
+            centre: Vec::new(),
             ramp,
-        })
+        };
+        filter.centre = filter.row(half);
+        Ok(filter)
+    }
+
+    /// The weights that evaluate the fitted polynomial (its `deriv`-th derivative per index
+    /// step) at position `j` of a window: `sum_k d^deriv/di^deriv (u^k) at j, times pinv row k`.
+    fn row(&self, j: usize) -> Vec<f64> {
+        let half = self.window / 2;
+        let scale = half.max(1) as f64;
+        let u = (j as f64 - half as f64) / scale;
+        let index_scale = scale.powi(self.deriv as i32);
+        let mut weights = vec![0.0; self.window];
+        for k in self.deriv..self.pinv.nrows() {
+            // d^deriv/du^deriv of u^k: k!/(k-deriv)! u^(k-deriv).
+            let falling: f64 = ((k - self.deriv + 1)..=k).map(|f| f as f64).product();
+            let c = falling * u.powi((k - self.deriv) as i32) / index_scale;
+            for (w, p) in weights.iter_mut().zip(self.pinv.row(k).iter()) {
+                *w += c * p;
+            }
+        }
+        weights
     }
 
     /// The window length in samples.
@@ -125,16 +140,16 @@ impl SavGol {
             return Err(SavGolError::TooShort { len: n, window: m });
         }
         let half = m / 2;
-        let row = |j: usize| &self.weights[j * m..(j + 1) * m];
         // Centres whose window lies inside the series.
         let last = first + out.len();
         let inner_start = first.max(half).min(last);
         let inner = inner_start..last.min(n - half).max(inner_start);
         for (i, o) in (first..).zip(out.iter_mut()) {
+            // The edges (rare: a recording starts and ends in free air) build their rows here.
             if i < half {
-                *o = dot(row(i), &ys[..m]);
+                *o = dot(&self.row(i), &ys[..m]);
             } else if i + half >= n {
-                *o = dot(row(i + m - n), &ys[n - m..]);
+                *o = dot(&self.row(i + m - n), &ys[n - m..]);
             }
         }
         let inner_out = &mut out[inner.start - first..inner.end - first];
@@ -142,7 +157,7 @@ impl SavGol {
             Some(c) => ramp_interior(ys, half, c, inner.start, inner_out),
             None => {
                 for (i, o) in inner.zip(inner_out.iter_mut()) {
-                    *o = dot(row(half), &ys[i - half..i - half + m]);
+                    *o = dot(&self.centre, &ys[i - half..i - half + m]);
                 }
             }
         }
@@ -251,13 +266,12 @@ mod tests {
     fn known_centre_weights() {
         // The classic 5-point quadratic smoother: (-3, 12, 17, 12, -3) / 35.
         let f = SavGol::new(5, 2, 0).unwrap();
-        let centre = &f.weights[2 * 5..3 * 5];
-        for (w, e) in centre.iter().zip([-3.0, 12.0, 17.0, 12.0, -3.0]) {
+        for (w, e) in f.row(2).iter().zip([-3.0, 12.0, 17.0, 12.0, -3.0]) {
             assert!((w - e / 35.0).abs() < 1e-14);
         }
         // And its first derivative: (-2, -1, 0, 1, 2) / 10.
         let d = SavGol::new(5, 2, 1).unwrap();
-        for (w, e) in d.weights[10..15].iter().zip([-2.0, -1.0, 0.0, 1.0, 2.0]) {
+        for (w, e) in d.row(2).iter().zip([-2.0, -1.0, 0.0, 1.0, 2.0]) {
             assert!((w - e / 10.0).abs() < 1e-14);
         }
     }
@@ -321,10 +335,9 @@ mod tests {
             prop_assert!(f.ramp.is_some());
             let ys: Vec<f64> = ys.iter().map(|y| y + offset).collect();
             let ramp = f.apply(&ys).unwrap();
-            let m = f.window;
-            let centre = &f.weights[half * m..(half + 1) * m];
+            let centre = f.row(half);
             for i in half..ys.len() - half {
-                let direct = dot(centre, &ys[i - half..=i + half]);
+                let direct = dot(&centre, &ys[i - half..=i + half]);
                 prop_assert!((ramp[i] - direct).abs() < 1e-10, "i={i} {} vs {direct}", ramp[i]);
             }
         }
