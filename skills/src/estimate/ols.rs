@@ -95,6 +95,7 @@ pub fn fit_line(xs: &[f64], ys: &[f64]) -> Option<LineFit> {
 /// Weighted normal equations `(X^T W X) b = X^T W y` for `N` regressors, no intercept.
 #[derive(Clone, Copy, Debug)]
 pub struct NormalSums<const N: usize> {
+    /// `X^T W X`, upper triangle only (row <= column; the matrix is symmetric).
     xtx: SMatrix<f64, N, N>,
     xty: SVector<f64, N>,
     count: usize,
@@ -113,9 +114,13 @@ impl<const N: usize> Default for NormalSums<N> {
 impl<const N: usize> NormalSums<N> {
     /// Adds one observation `y` with regressors `x` and weight `weight`.
     pub fn push(&mut self, x: [f64; N], y: f64, weight: f64) {
-        let xv = SVector::<f64, N>::from(x);
-        self.xtx += weight * xv * xv.transpose();
-        self.xty += weight * y * xv;
+        for a in 0..N {
+            let wx = weight * x[a];
+            self.xty[a] += wx * y;
+            for b in a..N {
+                self.xtx[(a, b)] += wx * x[b];
+            }
+        }
         self.count += 1;
     }
 
@@ -139,7 +144,8 @@ impl<const N: usize> NormalSums<N> {
             }
             d[i] = 1.0 / v.sqrt();
         }
-        let scaled = SMatrix::<f64, N, N>::from_fn(|i, j| self.xtx[(i, j)] * d[i] * d[j]);
+        let scaled =
+            SMatrix::<f64, N, N>::from_fn(|i, j| self.xtx[(i.min(j), i.max(j))] * d[i] * d[j]);
         let chol = scaled.cholesky()?;
         // A tiny pivot means collinear regressors: the coefficients would be noise.
         let l = chol.l();
