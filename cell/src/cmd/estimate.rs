@@ -128,27 +128,46 @@ fn estimate_file(
 /// Files estimated between two writes: bounds the results held in memory.
 const CHUNK_FILES: usize = 256;
 
-/// Reads and estimates one file: its output line, and whether it succeeded. `text` is the
-/// caller's reused read buffer.
+/// Reads all of `reader` into the start of `storage` (grown, zero-filled, as needed; kept
+/// between files, so a batch allocates and fills it once) and returns the length read. Unlike
+/// `read_to_end` it asks no size first (two system calls per file) and reads a file that fits
+/// in one call.
+fn read_into(mut reader: impl Read, storage: &mut Vec<u8>) -> std::io::Result<usize> {
+    let mut filled = 0;
+    loop {
+        if filled == storage.len() {
+            storage.resize((2 * storage.len()).max(64 * 1024), 0);
+        }
+        match reader.read(&mut storage[filled..]) {
+            Ok(0) => return Ok(filled),
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Reads and estimates one file: its output line, and whether it succeeded. `storage` is the
+/// caller's reused read buffer ([`read_into`]).
 fn estimate_path(
     file: &str,
-    text: &mut String,
+    storage: &mut Vec<u8>,
     base: &EstimateOptions,
     forced: Option<Device>,
     policy: Option<&Policy>,
 ) -> (String, bool) {
-    text.clear();
     let read = if file == "-" {
-        std::io::stdin().lock().read_to_string(text).map(|_| ())
+        read_into(std::io::stdin().lock(), storage)
     } else {
-        std::fs::File::open(file)
-            .and_then(|mut f| f.read_to_string(text))
-            .map(|_| ())
+        std::fs::File::open(file).and_then(|f| read_into(f, storage))
     };
-    match read
+    let text = read
         .map_err(|e| format!("cannot read: {e}"))
-        .and_then(|()| estimate_file(file, text, base, forced, policy))
-    {
+        .and_then(|len| {
+            std::str::from_utf8(&storage[..len])
+                .map_err(|e| format!("not UTF-8 text: byte {} is invalid", e.valid_up_to()))
+        });
+    match text.and_then(|text| estimate_file(file, text, base, forced, policy)) {
         Ok(line) => (line, true),
         Err(error) => (json!({"file": file, "error": error}).to_string(), false),
     }
@@ -165,14 +184,17 @@ fn estimate_chunk(
 ) -> Vec<(String, bool)> {
     let next = AtomicUsize::new(0);
     let work = || {
-        let mut text = String::new();
+        let mut storage = Vec::new();
         let mut done = Vec::new();
         loop {
             let index = next.fetch_add(1, Ordering::Relaxed);
             let Some(file) = files.get(index) else {
                 return done;
             };
-            done.push((index, estimate_path(file, &mut text, base, forced, policy)));
+            done.push((
+                index,
+                estimate_path(file, &mut storage, base, forced, policy),
+            ));
         }
     };
     let mut results: Vec<(usize, (String, bool))> = std::thread::scope(|scope| {
