@@ -117,8 +117,8 @@ impl<const N: usize> NormalSums<N> {
         for a in 0..N {
             let wx = weight * x[a];
             self.xty[a] += wx * y;
-            for b in a..N {
-                self.xtx[(a, b)] += wx * x[b];
+            for (b, xb) in x.iter().enumerate().skip(a) {
+                self.xtx[(a, b)] += wx * xb;
             }
         }
         self.count += 1;
