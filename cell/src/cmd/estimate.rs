@@ -2,9 +2,9 @@
 //!
 //! Files are estimated in chunks of [`CHUNK_FILES`] on every core (each thread reads into its
 //! own reused buffer and serialises its own lines) and each chunk's lines are written in the
-//! files' order before the next chunk starts, so thousands of files stream in bounded memory in one process. A bad file
-//! prints `{"file", "error"}` (naming the line where there is one) and the rest go on; the exit
-//! code is then 1.
+//! files' order before the next chunk starts, so thousands of files stream in bounded memory
+//! in one process. A bad file prints `{"file", "error"}` (naming the line where there is one)
+//! and the rest go on; the exit code is then 1.
 
 use std::io::{BufWriter, Read, Write};
 use std::process::ExitCode;

@@ -69,8 +69,8 @@ impl<const N: usize> NormalEquations<N> {
 /// Relative cost decrease below which the search ends: after an accepted step that gained
 /// less, or before evaluating a lightly damped step predicted to gain less. Near the minimum
 /// the cost falls quadratically, so the parameters are then within about the square root of
-/// it of the minimum (relatively; measured 1e-10 on the benchmark recordings against a stop at
-/// 1e-12): well inside one standard error of any fit to noisy data.
+/// it of the minimum (relatively; measured: within 5e-7 of a search run to 1e-12 on the 2,000
+/// recordings of BENCHMARKS.md): far inside one standard error of any fit to noisy data.
 pub const MIN_RELATIVE_GAIN: f64 = 1e-9;
 
 /// Result of a Levenberg-Marquardt run.
@@ -87,7 +87,8 @@ pub struct LmSolution<const N: usize> {
 /// point, or `None` where the model is undefined (such a step counts as a failed step).
 ///
 /// Stops when an accepted step lowers the cost by less than [`MIN_RELATIVE_GAIN`] or the next
-/// lightly damped (`lambda <= 1e-3`) step is predicted to, when the scaled step is below `1e-10`, when the damping exceeds `1e12`, or after `max_iterations`.
+/// lightly damped (`lambda <= 1e-3`) step is predicted to, when the scaled step is below
+/// `1e-10`, when the damping exceeds `1e12`, or after `max_iterations`.
 pub fn levenberg_marquardt<const N: usize>(
     start: SVector<f64, N>,
     scale: SVector<f64, N>,

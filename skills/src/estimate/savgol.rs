@@ -6,7 +6,6 @@
 //! - [`SavGol::apply`]: filters a series. Interior samples use the centred window; the first and
 //!   last `window / 2` samples evaluate the polynomial fitted to the first / last full window
 //!   (scipy's `mode='interp'`), so a polynomial of degree <= order is reproduced everywhere.
-//!
 //! - A first derivative of order 1 or 2 has the centred row `k / sum k²` (k = -h..h): the
 //!   interior then runs on two running sums ([`ramp_interior`]), O(1) per sample instead of
 //!   O(window), re-anchored every [`RESYNC`] samples so that rounding cannot drift.
@@ -57,6 +56,7 @@ impl SavGol {
             return Err(SavGolError::DerivTooHigh { deriv, order });
         }
         let half = window / 2;
+        // Positions scaled to [-1, 1] keep the Vandermonde matrix well conditioned.
         let scale = half.max(1) as f64;
         let vander = DMatrix::from_fn(window, order + 1, |j, k| {
             ((j as f64 - half as f64) / scale).powi(k as i32)
