@@ -144,12 +144,19 @@ mod tests {
     }
 
     #[test]
-    fn the_scaled_slice_form_matches_the_scalar() {
-        let xs: Vec<f64> = (1..100).map(|i| (i as f64 / 100.0).ln()).collect();
+    fn the_slice_forms_match_the_scalar_functions_bit_for_bit() {
+        // The slice loops run compiled for the widest SIMD the CPU has; they must not round
+        // differently from the scalar code.
+        let xs: Vec<f64> = (1..1000).map(|i| (i as f64 / 1000.0).ln()).collect();
         let mut out = vec![0.0; xs.len()];
         exp_scaled_into(0.46, &xs, &mut out);
         for (o, x) in out.iter().zip(&xs) {
             assert_eq!(o.to_bits(), exp(0.46 * x).to_bits());
+        }
+        let ys: Vec<f64> = (1..1000).map(|i| i as f64 * 37.5).collect();
+        ln_into(&ys, &mut out);
+        for (o, y) in out.iter().zip(&ys) {
+            assert_eq!(o.to_bits(), ln(*y).to_bits());
         }
     }
 
