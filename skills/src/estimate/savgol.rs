@@ -144,13 +144,12 @@ impl SavGol {
         let last = first + out.len();
         let inner_start = first.max(half).min(last);
         let inner = inner_start..last.min(n - half).max(inner_start);
-        for (i, o) in (first..).zip(out.iter_mut()) {
-            // The edges (rare: a recording starts and ends in free air) build their rows here.
-            if i < half {
-                *o = dot(&self.row(i), &ys[..m]);
-            } else if i + half >= n {
-                *o = dot(&self.row(i + m - n), &ys[n - m..]);
-            }
+        // The edges (rare: a recording starts and ends in free air) build their rows here.
+        for i in first..inner.start {
+            out[i - first] = dot(&self.row(i), &ys[..m]);
+        }
+        for i in inner.end..last {
+            out[i - first] = dot(&self.row(i + m - n), &ys[n - m..]);
         }
         let inner_out = &mut out[inner.start - first..inner.end - first];
         match self.ramp {
