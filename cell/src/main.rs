@@ -2,6 +2,12 @@
 
 use std::process::ExitCode;
 
+/// mimalloc keeps freed memory for reuse across files; glibc's malloc trimmed and regrew the
+/// heap around every file of `sortcell estimate` (page faults, and TLB shootdowns between the
+/// worker threads).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     sortcell::cli::main()
 }
