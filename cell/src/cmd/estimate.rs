@@ -83,10 +83,11 @@ struct EstimateLine<'a> {
     bin: Option<&'a str>,
 }
 
-/// Estimates one recording's text: its JSON line.
+/// Estimates one recording's text (bytes: [`parse_csv`] names a line that is not UTF-8): its
+/// JSON line.
 fn estimate_file(
     file: &str,
-    text: &str,
+    text: &[u8],
     base: &EstimateOptions,
     forced: Option<Device>,
     policy: Option<&Policy>,
@@ -162,11 +163,8 @@ fn estimate_path(
         std::fs::File::open(file).and_then(|f| read_into(f, storage))
     };
     let text = read
-        .map_err(|e| format!("cannot read: {e}"))
-        .and_then(|len| {
-            std::str::from_utf8(&storage[..len])
-                .map_err(|e| format!("not UTF-8 text: byte {} is invalid", e.valid_up_to()))
-        });
+        .map(|len| &storage[..len])
+        .map_err(|e| format!("cannot read: {e}"));
     match text.and_then(|text| estimate_file(file, text, base, forced, policy)) {
         Ok(line) => (line, true),
         Err(error) => (json!({"file": file, "error": error}).to_string(), false),

@@ -14,6 +14,9 @@ use robots::device::RawSample;
 
 use crate::estimate::MIN_SAMPLES;
 
+#[cfg(target_arch = "x86_64")]
+mod wide_row;
+
 /// The effort column of a recording.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EffortColumn {
@@ -52,6 +55,8 @@ pub enum RecordingError {
     Empty,
     #[error("wrong header '{found}' (expected time_s,width_mm,force_n or time_s,width_mm,current_a), line 1")]
     Header { found: String },
+    #[error("not UTF-8 text at byte {byte} of line {line}")]
+    NotUtf8 { line: usize, byte: usize },
     #[error("expected 3 cells, found {found}, line {line}")]
     CellCount { line: usize, found: usize },
     #[error("non-numeric cell '{cell}' in column {column}, line {line}")]
@@ -82,11 +87,40 @@ pub enum RecordingError {
 
 const COLUMNS: [&str; 2] = ["time_s", "width_mm"];
 
-/// Parses one recording.
-pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
-    let bytes = text.as_bytes();
+/// Parses one recording: text in the CSV schema, as bytes (`&str`, `String` and `&[u8]` all
+/// work; a line that is not UTF-8 is an error naming it).
+pub fn parse_csv(text: impl AsRef<[u8]>) -> Result<Recording, RecordingError> {
+    let bytes = text.as_ref();
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        return simd.vectorize(wide_row::ParseWide { simd, bytes });
+    }
+    parse_rows(bytes, &mut ScalarRows)
+}
+
+/// A reader of the common row, with [`fast_row`]'s contract: the values and the index after
+/// the row, or `None` for the general path. A trait, not a closure, so that it can be marked
+/// `#[inline(always)]` into [`parse_rows`] (and the AVX2 code of [`wide_row`] compiles as
+/// such).
+trait ReadRow {
+    fn read_row(&mut self, bytes: &[u8], start: usize) -> Option<([f64; 3], usize)>;
+}
+
+/// Rows read by [`fast_row`] alone.
+struct ScalarRows;
+
+impl ReadRow for ScalarRows {
+    #[inline(always)]
+    fn read_row(&mut self, bytes: &[u8], start: usize) -> Option<([f64; 3], usize)> {
+        fast_row(bytes, start)
+    }
+}
+
+/// [`parse_csv`] with `rows` as the common row's reader.
+#[inline(always)]
+fn parse_rows(bytes: &[u8], rows: &mut impl ReadRow) -> Result<Recording, RecordingError> {
     let header_end = line_end(bytes, 0);
-    let header = text[..header_end].trim();
+    let header = utf8_line(&bytes[..header_end], 1)?.trim();
     if header.is_empty() && header_end == bytes.len() {
         return Err(RecordingError::Empty);
     }
@@ -97,17 +131,17 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
             found: header.to_string(),
         })?;
     let names = [COLUMNS[0], COLUMNS[1], column.name()];
-    let mut samples = Vec::with_capacity(text.len() / 24);
+    let mut samples = Vec::with_capacity(bytes.len() / 24);
     let mut last_line = 1;
     let mut pos = header_end + 1;
     let mut line_no = 1;
     while pos < bytes.len() {
         line_no += 1;
-        let (values, next) = match fast_row(bytes, pos) {
+        let (values, next) = match rows.read_row(bytes, pos) {
             Some(row) => row,
             None => {
                 let end = line_end(bytes, pos);
-                let line = text[pos..end].trim_ascii();
+                let line = utf8_line(&bytes[pos..end], line_no)?.trim_ascii();
                 if line.is_empty() {
                     pos = end + 1;
                     continue;
@@ -141,6 +175,14 @@ pub fn parse_csv(text: &str) -> Result<Recording, RecordingError> {
         });
     }
     Ok(Recording { column, samples })
+}
+
+/// `line` as text, or the error naming its 1-based line number.
+fn utf8_line(line: &[u8], line_no: usize) -> Result<&str, RecordingError> {
+    std::str::from_utf8(line).map_err(|e| RecordingError::NotUtf8 {
+        line: line_no,
+        byte: e.valid_up_to() + 1,
+    })
 }
 
 /// Index of the `\n` that ends the line starting at `start`, or the text's length.
@@ -236,6 +278,14 @@ fn parse_cell(cell: &str) -> Option<f64> {
     }
 }
 
+/// The powers of ten that are exact in `f64`.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+/// The largest integer mantissa below which every integer is exact in `f64` (2^53).
+const SAFE_MANTISSA: u64 = 1 << 53;
+
 /// The plain decimal at the start of `bytes` and its length in bytes, when Clinger's fast path
 /// gives it exactly: an optional sign, digits with at most one point (at least one digit, at
 /// most 19 so the integer cannot overflow), no exponent, the digits as an integer
@@ -244,10 +294,6 @@ fn parse_cell(cell: &str) -> Option<f64> {
 /// the same text. `None` otherwise (the caller falls back to the standard parser).
 #[inline(always)]
 fn fast_decimal(bytes: &[u8]) -> Option<(f64, usize)> {
-    const POW10: [f64; 23] = [
-        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-    ];
     let negative = bytes.first() == Some(&b'-');
     let mut pos = usize::from(negative || bytes.first() == Some(&b'+'));
     let mut mantissa: u64 = 0;
@@ -266,7 +312,7 @@ fn fast_decimal(bytes: &[u8]) -> Option<(f64, usize)> {
         frac_digits = digits_from(&mut pos, &mut mantissa);
     }
     let digits = int_digits + frac_digits;
-    let exact = digits > 0 && digits <= 19 && mantissa <= 1 << 53;
+    let exact = digits > 0 && digits <= 19 && mantissa <= SAFE_MANTISSA;
     if !exact || matches!(bytes.get(pos), Some(b'e' | b'E')) {
         return None;
     }
@@ -304,7 +350,7 @@ mod tests {
 
     #[test]
     fn parses_and_round_trips() {
-        let r = parse_csv(&good(20)).unwrap();
+        let r = parse_csv(good(20)).unwrap();
         assert_eq!(r.column, EffortColumn::ForceN);
         assert_eq!(r.samples.len(), 20);
         let mut out = String::new();
@@ -328,9 +374,9 @@ mod tests {
             r[i] = row.to_string();
             r.join("\n")
         };
-        let err = parse_csv(&with(0, "t,w,f")).unwrap_err();
+        let err = parse_csv(with(0, "t,w,f")).unwrap_err();
         assert!(err.to_string().contains("line 1"), "{err}");
-        let err = parse_csv(&with(4, "0.35,abc,0.1")).unwrap_err();
+        let err = parse_csv(with(4, "0.35,abc,0.1")).unwrap_err();
         assert_eq!(
             err,
             RecordingError::NotNumeric {
@@ -339,7 +385,7 @@ mod tests {
                 cell: "abc".into()
             }
         );
-        let err = parse_csv(&with(6, "0.55,44.5,NaN")).unwrap_err();
+        let err = parse_csv(with(6, "0.55,44.5,NaN")).unwrap_err();
         assert!(
             matches!(
                 err,
@@ -351,20 +397,29 @@ mod tests {
             ),
             "{err}"
         );
-        let err = parse_csv(&with(3, "0.25,44.5")).unwrap_err();
+        let err = parse_csv(with(3, "0.25,44.5")).unwrap_err();
         assert_eq!(err, RecordingError::CellCount { line: 4, found: 2 });
-        let err = parse_csv(&with(8, "0.1,44.5,0.1")).unwrap_err();
+        let err = parse_csv(with(8, "0.1,44.5,0.1")).unwrap_err();
         assert!(
             matches!(err, RecordingError::NonMonotonicTime { line: 9, .. }),
             "{err}"
         );
         rows.truncate(5);
-        let err = parse_csv(&rows.join("\n")).unwrap_err();
+        let err = parse_csv(rows.join("\n")).unwrap_err();
         assert!(
             matches!(err, RecordingError::TooFewSamples { count: 4, .. }),
             "{err}"
         );
         assert_eq!(parse_csv("").unwrap_err(), RecordingError::Empty);
+        let mut latin1 = good(20).into_bytes();
+        let at = latin1.iter().position(|&b| b == b'\n').unwrap() + 1 + 40;
+        latin1[at] = 0xB5;
+        let line = 1 + latin1[..at].iter().filter(|&&b| b == b'\n').count();
+        let err = parse_csv(&latin1).unwrap_err();
+        assert!(
+            matches!(err, RecordingError::NotUtf8 { line: l, .. } if l == line),
+            "{err}"
+        );
     }
 
     #[test]
@@ -403,7 +458,41 @@ mod tests {
         }
     }
 
+    /// One data row in one of the formats a recording may mix: the simulator's, shortest
+    /// round-trip, signs, `+`, exponents, long fractions, `\r\n`, blank lines.
+    fn row_text(time_s: f64, values: [f64; 2], format: u8) -> String {
+        let [a, b] = values;
+        match format % 8 {
+            0 => format!("{time_s:.6},{a:.4},{b:.5}\n"),
+            1 => format!("{time_s},{a},{b}\n"),
+            2 => format!("{time_s:.3},{a:.0},{:.2}\n", -b),
+            3 => format!("{time_s:.6},+{:.3},{b:.5}\n", a.abs()),
+            4 => format!("{time_s:.6},{a:e},{b:.5}\n"),
+            5 => format!("{time_s:.9},{a:.12},{b:.11}\n"),
+            6 => format!("{time_s:.6},{a:.4},{b:.5}\r\n"),
+            _ => format!("\n{time_s:.6},{a:.4},{b:.5}\n"),
+        }
+    }
+
     proptest::proptest! {
+        #[test]
+        fn a_file_of_mixed_rows_reads_as_the_scalar_reader_reads_it(
+            rows in proptest::collection::vec((-1e4f64..1e4, -1e3f64..1e3, 0u8..16), MIN_SAMPLES..60),
+        ) {
+            // Formats 8-15 repeat the simulator's, so that runs of one shape (the wide reader's
+            // kept layout) alternate with changes.
+            let mut text = String::from("time_s,width_mm,force_n\n");
+            for (i, (a, b, format)) in rows.iter().enumerate() {
+                let format = if *format >= 8 { 0 } else { *format };
+                text.push_str(&row_text(i as f64 * 0.04375, [*a, *b], format));
+            }
+            let scalar = parse_rows(text.as_bytes(), &mut ScalarRows);
+            proptest::prop_assert_eq!(parse_csv(&text), scalar.clone());
+            let samples = scalar.unwrap().samples;
+            let expected = text.lines().filter(|l| !l.trim().is_empty()).count() - 1;
+            proptest::prop_assert_eq!(samples.len(), expected);
+        }
+
         #[test]
         fn decimals_parse_bit_identically(
             int in 0u64..10_000_000,
