@@ -124,6 +124,16 @@ pub fn check_sampling(samples: &[RawSample], device: Device) -> Result<(), Estim
         .windows(2)
         .map(|w| w[1].time_s - w[0].time_s)
         .collect();
+    // The median is at least the shortest interval: when no interval is longer than
+    // GAP_RATIO shortest ones, none is a gap, and the median need not be found.
+    let (shortest, longest) = intervals
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &dt| {
+            (lo.min(dt), hi.max(dt))
+        });
+    if longest <= GAP_RATIO * shortest {
+        return Ok(());
+    }
     let mut sorted = intervals.clone();
     let middle = sorted.len() / 2;
     let median = *sorted.select_nth_unstable_by(middle, f64::total_cmp).1;

@@ -12,10 +12,10 @@
 //! `stress²` so that it approximates the stress-space problem (small, noisy stresses would
 //! dominate an unweighted log fit).
 
-use nalgebra::{SVector, Vector2, Vector3};
+use nalgebra::{Matrix3, SVector, Vector2, Vector3};
 use serde::Serialize;
 
-use super::fastmath::{exp_scaled_into, ln_into};
+use super::fastmath::{exp, exp_scaled_into, ln_into};
 use super::lm::{levenberg_marquardt, NormalEquations};
 use super::ols::{r_squared_of_cost, NormalSums};
 use super::{strain_span, MIN_FIT_SAMPLES, MIN_STRAIN_SPAN};
@@ -84,18 +84,120 @@ fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCr
         return None;
     }
     let scale = Vector3::new(k0, eta0.abs().max(0.01 * k0 / max_rate), 1.0);
-    let mut powers = vec![0.0; ln_strain.len()];
     let sol = levenberg_marquardt(Vector3::new(k0, eta0, n0), scale, MAX_ITERATIONS, |p| {
-        let (k, eta, n) = (p[0], p[1], p[2]);
-        exp_scaled_into(n, ln_strain, &mut powers);
-        Some(NormalEquations::sum_rows(powers.len(), |i| {
-            let (e, l, r) = (powers[i], ln_strain[i], rate[i]);
-            let visco = k + eta * r;
-            (e * visco - stress[i], [e, e * r, l * e * visco])
-        }))
+        Some(viscous_normal_equations(
+            [p[0], p[1], p[2]],
+            ln_strain,
+            rate,
+            stress,
+        ))
     })?;
     let (k, eta, n) = (sol.params[0], sol.params[1], sol.params[2]);
     finish(k, Some(eta), n, r_squared_of_cost(stress, sol.cost)?)
+}
+
+/// Lanes of partial sums in [`viscous_normal_equations`].
+const LANES: usize = 4;
+type Lanes = [f64; LANES];
+/// Per lane: `J^T J` upper triangle (00, 01, 02, 11, 12, 22), `J^T r` (0, 1, 2), cost.
+type LaneSums = [Lanes; 10];
+
+/// The viscous model's normal equations at `[K, eta, n]` in one pass that also forms
+/// `strain^n = exp(n ln strain)`: residual `strain^n (K + eta rate) - stress`, gradient
+/// `[strain^n, strain^n rate, ln(strain) strain^n (K + eta rate)]`. Sample `i` is summed in
+/// lane `i % LANES` of [`LANES`] partial sums, written as arrays that the compiler keeps in
+/// SIMD registers; the loop is compiled for AVX2 where present ([`pulp::Arch`]), with the same
+/// results either way (nothing asks for fused multiply-adds).
+fn viscous_normal_equations(
+    params: [f64; 3],
+    ln_strain: &[f64],
+    rate: &[f64],
+    stress: &[f64],
+) -> NormalEquations<3> {
+    let lanes = pulp::Arch::new().dispatch(ViscousSums {
+        params,
+        ln_strain,
+        rate,
+        stress,
+    });
+    let [j00, j01, j02, j11, j12, j22, r0, r1, r2, cost] =
+        lanes.map(|lane| lane.iter().sum::<f64>());
+    NormalEquations {
+        jtj: Matrix3::new(j00, j01, j02, 0.0, j11, j12, 0.0, 0.0, j22),
+        jtr: Vector3::new(r0, r1, r2),
+        cost,
+    }
+}
+
+/// The lane sums of [`viscous_normal_equations`]: a [`pulp::WithSimd`], whose body is inlined
+/// into each instruction set's entry (a closure's may not be).
+struct ViscousSums<'a> {
+    params: [f64; 3],
+    ln_strain: &'a [f64],
+    rate: &'a [f64],
+    stress: &'a [f64],
+}
+
+impl pulp::WithSimd for ViscousSums<'_> {
+    type Output = LaneSums;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> LaneSums {
+        fn chunks(xs: &[f64]) -> std::slice::ChunksExact<'_, f64> {
+            xs.chunks_exact(LANES)
+        }
+        let mut sums = [[0.0; LANES]; 10];
+        let rows = chunks(self.ln_strain)
+            .zip(chunks(self.rate))
+            .zip(chunks(self.stress));
+        for ((l, r), s) in rows {
+            let get = |xs: &[f64]| lanes(|i| xs[i]);
+            self.add(&mut sums, [get(l), get(r), get(s)], LANES);
+        }
+        // The last samples in lanes `0..count`, the other lanes zero and left out.
+        let tails = [self.ln_strain, self.rate, self.stress].map(|xs| chunks(xs).remainder());
+        let count = tails.iter().map(|t| t.len()).min().unwrap_or(0);
+        let pad = |xs: &[f64]| lanes(|i| xs.get(i).copied().unwrap_or(0.0));
+        self.add(&mut sums, tails.map(pad), count);
+        sums
+    }
+}
+
+impl ViscousSums<'_> {
+    /// Adds the rows `[ln strain, rate, stress]` in the first `count` lanes.
+    #[inline(always)]
+    fn add(&self, sums: &mut LaneSums, [l, r, s]: [Lanes; 3], count: usize) {
+        let [k, eta, n] = self.params;
+        // 1 in the lanes used (the multiplications by it fold away in the full chunks).
+        let used = lanes(|i| if i < count { 1.0 } else { 0.0 });
+        let e = lanes(|i| exp(n * l[i]));
+        let visco = lanes(|i| k + eta * r[i]);
+        let res = lanes(|i| used[i] * (e[i] * visco[i] - s[i]));
+        let j0 = lanes(|i| used[i] * e[i]);
+        let j1 = lanes(|i| j0[i] * r[i]);
+        let j2 = lanes(|i| l[i] * j0[i] * visco[i]);
+        let terms = [
+            lanes(|i| j0[i] * j0[i]),
+            lanes(|i| j0[i] * j1[i]),
+            lanes(|i| j0[i] * j2[i]),
+            lanes(|i| j1[i] * j1[i]),
+            lanes(|i| j1[i] * j2[i]),
+            lanes(|i| j2[i] * j2[i]),
+            lanes(|i| res[i] * j0[i]),
+            lanes(|i| res[i] * j1[i]),
+            lanes(|i| res[i] * j2[i]),
+            lanes(|i| res[i] * res[i]),
+        ];
+        for (sum, term) in sums.iter_mut().zip(terms) {
+            *sum = lanes(|i| sum[i] + term[i]);
+        }
+    }
+}
+
+/// The lanes `[f(0), .., f(LANES - 1)]`.
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f64) -> Lanes {
+    std::array::from_fn(f)
 }
 
 fn fit_elastic(ln_strain: &[f64], stress: &[f64]) -> Option<HuntCrossley> {
@@ -194,6 +296,37 @@ mod tests {
         let hc = fit_hunt_crossley(&e, &s, None).unwrap();
         assert!((hc.k_pa - 20044.0).abs() < 1e-6 && (hc.n - 1.3).abs() < 1e-10);
         assert_eq!(hc.eta_pa_s, None);
+    }
+
+    #[test]
+    fn the_lane_sums_are_the_sums_over_every_sample() {
+        // Every length around the lane count, so that each tail length is summed.
+        for len in 0..=3 * LANES + 1 {
+            let ln_strain: Vec<f64> = (0..len).map(|i| -2.0 + 0.1 * i as f64).collect();
+            let rate: Vec<f64> = (0..len).map(|i| 0.03 - 0.005 * i as f64).collect();
+            let stress: Vec<f64> = (0..len).map(|i| 900.0 + 37.0 * i as f64).collect();
+            let [k, eta, n] = [15569.0, 26466.0, 0.46];
+            let got = viscous_normal_equations([k, eta, n], &ln_strain, &rate, &stress);
+            let want = NormalEquations::<3>::sum_rows(len, |i| {
+                let (l, r) = (ln_strain[i], rate[i]);
+                let e = (n * l).exp();
+                let visco = k + eta * r;
+                (e * visco - stress[i], [e, e * r, l * e * visco])
+            });
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+            assert!(
+                close(got.cost, want.cost),
+                "{len}: {} vs {}",
+                got.cost,
+                want.cost
+            );
+            for (g, w) in got.jtr.iter().zip(want.jtr.iter()) {
+                assert!(close(*g, *w), "{len}: jtr {g} vs {w}");
+            }
+            for (g, w) in got.jtj.iter().zip(want.jtj.iter()) {
+                assert!(close(*g, *w), "{len}: jtj {g} vs {w}");
+            }
+        }
     }
 
     #[test]
