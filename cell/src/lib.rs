@@ -9,6 +9,7 @@
 //!   the journal of outcomes; policy hot reload.
 //! - [`scenario`]: scripted scenario files: objects, faults, expectations.
 //! - [`plot`]: SVG figures of a run (stress/strain by class, the K-eta plane with class boxes).
+//! - [`ordered`]: an ordered parallel map with a bounded window (`sortcell estimate` batches).
 //!
 //! - [`cli`] / [`cmd`]: the `sortcell` command line and one module per subcommand; the binary
 //!   (main.rs) is `cli::main`.
@@ -19,5 +20,6 @@ pub mod config;
 pub mod ipc;
 pub mod line;
 pub mod orchestrator;
+pub mod ordered;
 pub mod plot;
 pub mod scenario;
