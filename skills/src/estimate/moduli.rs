@@ -52,23 +52,76 @@ pub fn local_modulus(
     if at > max_strain {
         return None;
     }
-    let mut sums = LineSums::default();
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut window = Window::default();
     for (&e, &s) in strain.iter().zip(stress_pa) {
-        if (e - at).abs() <= half_window {
-            sums.push(e, s);
-            lo = lo.min(e);
-            hi = hi.max(e);
+        window.offer(e, s, at, half_window);
+    }
+    window.fit(half_window)
+}
+
+/// The samples of one local fit: the line sums and the strain range of those within the
+/// half-window.
+#[derive(Clone, Copy, Debug)]
+struct Window {
+    sums: LineSums,
+    lo: f64,
+    hi: f64,
+}
+
+impl Default for Window {
+    fn default() -> Self {
+        Self {
+            sums: LineSums::default(),
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
         }
     }
-    if sums.count() < MIN_FIT_SAMPLES || hi - lo < MIN_STRAIN_SPAN {
-        return None;
+}
+
+impl Window {
+    /// Takes the sample `(e, s)` if `|e - at| <= half_window`.
+    #[inline]
+    fn offer(&mut self, e: f64, s: f64, at: f64, half_window: f64) {
+        if (e - at).abs() <= half_window {
+            self.sums.push(e, s);
+            self.lo = self.lo.min(e);
+            self.hi = self.hi.max(e);
+        }
     }
-    sums.fit().map(|fit| ModulusFit {
-        modulus_pa: fit.slope,
-        r2: fit.r2,
-        half_window,
-        samples: fit.samples,
+
+    /// The fit, if the window holds enough samples and strain (see [`local_modulus`]).
+    fn fit(&self, half_window: f64) -> Option<ModulusFit> {
+        if self.sums.count() < MIN_FIT_SAMPLES || self.hi - self.lo < MIN_STRAIN_SPAN {
+            return None;
+        }
+        self.sums.fit().map(|fit| ModulusFit {
+            modulus_pa: fit.slope,
+            r2: fit.r2,
+            half_window,
+            samples: fit.samples,
+        })
+    }
+}
+
+/// [`local_modulus`] at every strain of `at` with one half-window, in one pass over the
+/// samples (each target's sums see the same samples in the same order: the same results).
+fn local_moduli_fixed<const N: usize>(
+    strain: &[f64],
+    stress_pa: &[f64],
+    at: [f64; N],
+    half_window: f64,
+) -> [Option<ModulusFit>; N] {
+    let max_strain = strain.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut windows = [Window::default(); N];
+    for (&e, &s) in strain.iter().zip(stress_pa) {
+        for (window, &target) in windows.iter_mut().zip(&at) {
+            window.offer(e, s, target, half_window);
+        }
+    }
+    std::array::from_fn(|i| {
+        (at[i] <= max_strain)
+            .then(|| windows[i].fit(half_window))
+            .flatten()
     })
 }
 
@@ -91,13 +144,14 @@ pub fn local_moduli(
     half_window: f64,
     sweep: bool,
 ) -> [LocalModulus; 4] {
-    MODULUS_STRAINS.map(|at| LocalModulus {
-        strain: at,
-        fit: if sweep {
-            local_modulus_sweep(strain, stress_pa, at)
-        } else {
-            local_modulus(strain, stress_pa, at, half_window)
-        },
+    let fits = if sweep {
+        MODULUS_STRAINS.map(|at| local_modulus_sweep(strain, stress_pa, at))
+    } else {
+        local_moduli_fixed(strain, stress_pa, MODULUS_STRAINS, half_window)
+    };
+    std::array::from_fn(|i| LocalModulus {
+        strain: MODULUS_STRAINS[i],
+        fit: fits[i],
     })
 }
 
@@ -184,6 +238,18 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn the_one_pass_moduli_are_the_single_moduli(
+            points in proptest::collection::vec((0.0f64..0.9, -1e3f64..1e5), 0..300),
+            half_window in 0.01f64..0.3,
+        ) {
+            let (strain, stress): (Vec<f64>, Vec<f64>) = points.into_iter().unzip();
+            let all = local_moduli(&strain, &stress, half_window, false);
+            for (m, at) in all.iter().zip(MODULUS_STRAINS) {
+                prop_assert_eq!(m.fit, local_modulus(&strain, &stress, at, half_window));
+            }
+        }
+
         #[test]
         fn local_modulus_of_noisy_lines(e_pa in 1e3f64..1e6, at in 0.1f64..0.5, seed in 0u64..1000) {
             // Deterministic +-1 % zig-zag noise on stress around a line: the slope stays within 2 %.
