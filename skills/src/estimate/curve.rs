@@ -164,11 +164,14 @@ impl Curve {
     /// The viscoelastic fit samples: in contact, strain > 0, pinned (if [`Curve::pinned`] says),
     /// and (with a rate) farther than `guard` samples from the peak.
     pub fn fit_set(&self) -> FitSet {
+        let capacity = self.strain.len();
         let mut set = FitSet {
+            strain: Vec::with_capacity(capacity),
+            stress_pa: Vec::with_capacity(capacity),
             rate_per_s: self
                 .rate_per_s
                 .as_ref()
-                .map(|_| Vec::with_capacity(self.strain.len())),
+                .map(|_| Vec::with_capacity(capacity)),
             ..FitSet::default()
         };
         for (i, (&e, &s)) in self.strain.iter().zip(&self.stress_pa).enumerate() {
