@@ -67,11 +67,8 @@ pub fn build_curve(
     let contact_width_mm = samples[contact].width_mm;
     let l0_mm = opts.thickness_mm.unwrap_or(contact_width_mm);
     let area_m2 = opts.contact_area_mm2() * 1e-6;
-    let strain: Vec<f64> = samples[contact..end]
-        .iter()
-        .map(|s| (l0_mm - s.width_mm) / l0_mm)
-        .collect();
-    let stress_pa: Vec<f64> = forces_n[contact..end].iter().map(|f| f / area_m2).collect();
+    let strain = strains(&samples[contact..end], l0_mm);
+    let stress_pa = stresses_pa(&forces_n[contact..end], area_m2);
     // First maximum of strain.
     let peak = strain
         .iter()
@@ -84,7 +81,8 @@ pub fn build_curve(
     };
     let (rate_per_s, guard, compression_speed_mm_s) = match rate {
         Some((dw_dt, window)) => {
-            let rate: Vec<f64> = dw_dt.iter().map(|d| -d / l0_mm).collect();
+            let per_l0 = 1.0 / l0_mm;
+            let rate: Vec<f64> = dw_dt.iter().map(|d| -d * per_l0).collect();
             let speed = -dw_dt[..=peak].iter().sum::<f64>() / (peak + 1) as f64;
             (Some(rate), window / 2, Some(speed))
         }
@@ -103,6 +101,27 @@ pub fn build_curve(
         compression_speed_mm_s,
         pinned: None,
     }
+}
+
+/// The strain `(L0 - w) / L0` at the jaw gap `width_mm`, as `(L0 - w) * (1 / L0)`: over a
+/// squeeze the compiler hoists the one division out of the loop.
+#[inline]
+pub fn strain_at(l0_mm: f64, width_mm: f64) -> f64 {
+    (l0_mm - width_mm) * (1.0 / l0_mm)
+}
+
+/// The strain ([`strain_at`]) of each sample.
+pub fn strains(samples: &[RawSample], l0_mm: f64) -> Vec<f64> {
+    samples
+        .iter()
+        .map(|s| strain_at(l0_mm, s.width_mm))
+        .collect()
+}
+
+/// The stress `F / A` (Pa) of each force (N) on the area `area_m2`, as `F * (1 / A)`.
+pub fn stresses_pa(forces_n: &[f64], area_m2: f64) -> Vec<f64> {
+    let per_area = 1.0 / area_m2;
+    forces_n.iter().map(|f| f * per_area).collect()
 }
 
 /// The Savitzky-Golay window for this squeeze (see [`AUTO_WINDOW_MIN`]), clamped to the

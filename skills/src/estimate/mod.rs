@@ -234,7 +234,7 @@ fn estimate_curve(
                 .zip(&rebuilt)
                 .map(|(f, r)| r.unwrap_or(*f))
                 .collect();
-            curve.stress_pa = merged.iter().map(|f| f / curve.area_m2).collect();
+            curve.stress_pa = curve::stresses_pa(&merged, curve.area_m2);
             curve.pinned = Some(rebuilt.iter().map(Option::is_some).collect());
             Cow::Owned(merged)
         }
@@ -300,10 +300,7 @@ fn rebuilt_forces_n(
     }
     let step_a = robots::device::robotiq_2f85::CURRENT_RESOLUTION_A;
     let counts = dequantize::as_counts(samples.iter().map(|s| s.effort), step_a)?;
-    let strain: Vec<f64> = samples
-        .iter()
-        .map(|s| (l0_mm - s.width_mm) / l0_mm)
-        .collect();
+    let strain = curve::strains(samples, l0_mm);
     let mut forces_n = dequantize::dequantize(&strain, &counts, peak, guard, |c| {
         device.effort_to_force_n(c * step_a)
     });

@@ -160,7 +160,7 @@ impl OnlineEstimator {
         running.contact_index = Some(state.contact);
         running.contact_width_mm = Some(state.contact_width_mm);
         running.l0_mm = Some(state.l0_mm);
-        running.max_strain = Some((state.l0_mm - state.min_width_mm) / state.l0_mm);
+        running.max_strain = Some(super::curve::strain_at(state.l0_mm, state.min_width_mm));
         running.max_force_n = Some(state.max_force_n);
         let span = (state.max_width_at_peak_mm - state.min_width_mm) / state.l0_mm;
         running.linear_modulus_pa = state
