@@ -8,8 +8,9 @@
 //! - [`ln`]: `ln x` within 2 ulp of [`f64::ln`] for positive normal finite `x` (only);
 //!   [`ln_into`] uses [`f64::ln`] for the other inputs.
 //! - The slice forms run under [`pulp::Arch::dispatch`]: compiled for each instruction set it
-//!   knows (AVX2 + FMA where the CPU has them), chosen at run time; results are the same
-//!   (no fused multiply-add is asked for, so the compiler may not contract).
+//!   knows (AVX2 + FMA where the CPU has them), chosen at run time. The polynomials are
+//!   evaluated with fused multiply-adds ([`f64::mul_add`]): one instruction on the FMA path, a
+//!   call to the correctly rounded software `fma` elsewhere, so every path gives the same bits.
 //!
 //! `exp`: `x = k ln 2 + r` with `k` the nearest integer to `x / ln 2` (the 1.5·2^52 shifter
 //! rounds it and leaves it in the low bits), `ln 2` split in two (Cody-Waite) so that `r` is
@@ -45,9 +46,9 @@ pub fn exp(x: f64) -> f64 {
     let r = (x - k * LN2_HI) - k * LN2_LO;
     let mut p = C[0];
     for c in &C[1..] {
-        p = p * r + c;
+        p = p.mul_add(r, *c);
     }
-    let e_r = (p * r + 1.0) * r + 1.0;
+    let e_r = p.mul_add(r, 1.0).mul_add(r, 1.0);
     // `shifted` has the exponent of 2^52, so its low bits hold `k` as an integer.
     let k_int = shifted.to_bits().wrapping_sub(SHIFTER.to_bits()) as i64;
     let half = k_int >> 1;
@@ -95,7 +96,7 @@ pub fn ln(x: f64) -> f64 {
     let z = s * s;
     let mut p = C[0];
     for c in &C[1..] {
-        p = p * z + c;
+        p = p.mul_add(z, *c);
     }
     let ln_m = 2.0 * s + 2.0 * s * (z * p);
     k * LN2_HI + (ln_m + k * LN2_LO)

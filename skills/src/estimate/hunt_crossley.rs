@@ -107,7 +107,7 @@ type LaneSums = [Lanes; 10];
 /// `[strain^n, strain^n rate, ln(strain) strain^n (K + eta rate)]`. Sample `i` is summed in
 /// lane `i % LANES` of [`LANES`] partial sums, written as arrays that the compiler keeps in
 /// SIMD registers; the loop is compiled for AVX2 where present ([`pulp::Arch`]), with the same
-/// results either way (nothing asks for fused multiply-adds).
+/// results either way (the only fused multiply-adds are [`exp`]'s, exact on every path).
 fn viscous_normal_equations(
     params: [f64; 3],
     ln_strain: &[f64],
