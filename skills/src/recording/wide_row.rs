@@ -5,8 +5,9 @@
 //!   row's [`Shape`] (its length and where its commas, points and minus signs are) gives its
 //!   [`Layout`]: where each cell's integer and fraction digits end and how many there are.
 //!   Rows of a recording mostly share a shape, so the layout of the last shape is kept and
-//!   worked out again only when the shape changes. Each cell's two runs of digits then become
-//!   integers eight at a time ([`digits_value`], SWAR).
+//!   worked out again only when the shape changes. Each cell's digits then become one integer
+//!   eight at a time ([`digits_value`], SWAR): both runs at once when they have at most 8
+//!   digits together (the integer digits shifted next to the fraction's), else each run.
 //! - It takes a row of three plain decimals (`-` allowed first, at most one point, at most 8
 //!   digits on each side of it) ending in `\n` within the 32 bytes, and gives the values that
 //!   [`super::fast_decimal`] gives: the same integer mantissa `m <= 2^53` divided once by the
@@ -99,13 +100,17 @@ struct Layout {
 
 /// One cell of a [`Layout`]. Digit runs are read as the 8-byte word before their end (at
 /// row byte `int_end` or `frac_end`: [`word`]) masked by `int_keep` or `frac_keep`, which keep the
-/// low nibbles of the run's bytes only.
+/// low nibbles of the run's bytes only. When both runs have at most 8 digits together
+/// (`joined`), the integer digits are shifted down by `int_shift` bits next to the fraction's
+/// and all are converted at once; otherwise each run is, and they are combined by `frac_scale`.
 #[derive(Clone, Copy, Debug)]
 struct CellLayout {
     int_end: usize,
     int_keep: u64,
     frac_end: usize,
     frac_keep: u64,
+    joined: bool,
+    int_shift: u32,
     /// `10^f` for `f` fraction digits, as an integer and as `f64`.
     frac_scale: u64,
     divisor: f64,
@@ -211,6 +216,9 @@ impl CellLayout {
             int_keep: keep_last(int_digits),
             frac_end: to as usize,
             frac_keep: keep_last(frac_digits),
+            joined: int_digits + frac_digits <= 8,
+            // With no integer digit the word is 0 (and a shift by 64 would overflow).
+            int_shift: if int_digits == 0 { 0 } else { 8 * frac_digits },
             frac_scale: POW10_INT[frac_digits as usize],
             divisor: POW10[frac_digits as usize],
             negative,
@@ -220,12 +228,18 @@ impl CellLayout {
     /// This cell's value in `row`, the row's bytes from 8 before its start.
     #[inline(always)]
     fn read(&self, row: &[u8]) -> Option<f64> {
-        let int = digits_value(word(row, self.int_end)? & self.int_keep);
-        let frac = digits_value(word(row, self.frac_end)? & self.frac_keep);
-        let mantissa = int * self.frac_scale + frac;
-        if mantissa > SAFE_MANTISSA {
-            return None;
-        }
+        let int = word(row, self.int_end)? & self.int_keep;
+        let frac = word(row, self.frac_end)? & self.frac_keep;
+        let mantissa = if self.joined {
+            // At most 8 digits: below 10^8, exact.
+            digits_value((int >> self.int_shift) | frac)
+        } else {
+            let mantissa = digits_value(int) * self.frac_scale + digits_value(frac);
+            if mantissa > SAFE_MANTISSA {
+                return None;
+            }
+            mantissa
+        };
         let value = mantissa as f64 / self.divisor;
         Some(if self.negative { -value } else { value })
     }
