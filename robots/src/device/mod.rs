@@ -69,6 +69,7 @@ impl Device {
     }
 
     /// Converts the device's raw effort reading to calibrated force in newtons.
+    #[inline]
     pub fn effort_to_force_n(self, effort: f64) -> f64 {
         match self {
             Device::Force | Device::RobotiqFt300 => effort,
@@ -93,6 +94,7 @@ impl Device {
     /// The full scale of the effort reading, where the device has one: a reading at or beyond it
     /// is saturated (2F-85: 1 A of motor current; FT300: 300 N). RG6 thresholds stop at 120 N
     /// by design, and calibrated `force` recordings have no fixed range.
+    #[inline]
     pub fn effort_full_scale(self) -> Option<f64> {
         match self {
             Device::Robotiq2F85 => Some(robotiq_2f85::MAX_CURRENT_A),

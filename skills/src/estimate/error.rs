@@ -69,6 +69,7 @@ impl EstimateError {
 
 /// Checks one sample: all fields finite, the effort below the device's full scale (a saturated
 /// sensor says nothing about the force), time strictly after `previous_time_s` (if any).
+#[inline]
 pub fn check_sample(
     index: usize,
     sample: &RawSample,
