@@ -105,14 +105,21 @@ pub fn ln(x: f64) -> f64 {
 /// `out[i] = ln(xs[i])` for equal-length slices (a shorter one bounds the loop): by [`ln`],
 /// then again by [`f64::ln`] where `xs[i]` is not a positive, normal, finite number.
 pub fn ln_into(xs: &[f64], out: &mut [f64]) {
-    pulp::Arch::new().dispatch(|| {
+    let normal = |x: f64| (f64::MIN_POSITIVE..f64::INFINITY).contains(&x);
+    // The same pass notes (without a branch) whether any input needs the fallback.
+    let all_normal = pulp::Arch::new().dispatch(|| {
+        let mut all_normal = true;
         for (o, &x) in out.iter_mut().zip(xs) {
             *o = ln(x);
+            all_normal &= normal(x);
         }
+        all_normal
     });
-    for (o, &x) in out.iter_mut().zip(xs) {
-        if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
-            *o = x.ln();
+    if !all_normal {
+        for (o, &x) in out.iter_mut().zip(xs) {
+            if !normal(x) {
+                *o = x.ln();
+            }
         }
     }
 }
