@@ -8,7 +8,7 @@
 //! - [`ln`]: `ln x` within 2 ulp of [`f64::ln`] for positive normal finite `x` (only);
 //!   [`ln_into`] uses [`f64::ln`] for the other inputs.
 //! - The slice forms run under [`pulp::Arch::dispatch`]: compiled for each instruction set it
-//!   knows (AVX2 + FMA where the CPU has them), chosen at run time. The polynomials are
+//!   knows (AVX-512, or AVX2 + FMA, where the CPU has them), chosen at run time. The polynomials are
 //!   evaluated with fused multiply-adds ([`f64::mul_add`]): one instruction on the FMA path, a
 //!   call to the correctly rounded software `fma` elsewhere, so every path gives the same bits.
 //!
