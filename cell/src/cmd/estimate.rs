@@ -130,9 +130,9 @@ fn estimate_file(
 /// How far the workers may run ahead of the output, in files: bounds the lines held.
 const WINDOW_FILES: usize = 256;
 
-/// Worker threads: twice the cores. A worker whose read blocks, or whose vCPU the host
-/// preempts (measured on the 2-vCPU CI machine: the median batch took 52 ms with 4 workers
-/// against 63 ms with 2), then does not leave a core idle.
+/// Worker threads: twice the cores, so that a worker whose read blocks, or whose vCPU the host
+/// preempts, does not leave a core idle (measured on the 2-vCPU machine, 1,000 files: median
+/// 57 ms with 2 workers, 50-51 ms with 3 to 8; BENCHMARKS.md).
 fn workers() -> usize {
     2 * std::thread::available_parallelism().map_or(1, |n| n.get())
 }

@@ -97,7 +97,8 @@ fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCr
 }
 
 /// Lanes of partial sums in [`viscous_normal_equations`]: one AVX-512 register of `f64`
-/// (two AVX2 ones); measured 7 % faster per file estimate than 4 with AVX-512, even with AVX2.
+/// (two AVX2 ones). Measured per file estimate: 7 % faster than 4 lanes with AVX-512, the
+/// same with AVX2.
 const LANES: usize = 8;
 type Lanes = [f64; LANES];
 /// Per lane: `J^T J` upper triangle (00, 01, 02, 11, 12, 22), `J^T r` (0, 1, 2), cost.
