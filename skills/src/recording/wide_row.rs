@@ -6,15 +6,16 @@
 //!   [`Layout`]: where each cell's integer and fraction digits end and how many there are.
 //!   Rows of a recording mostly share a shape, so the layout of the last shape is kept and
 //!   worked out again only when the shape changes. Each cell's digits then become one integer
-//!   eight at a time ([`digits_value`], SWAR): both runs at once when they have at most 8
-//!   digits together (the integer digits shifted next to the fraction's), else each run.
+//!   eight at a time: both runs at once when they have at most 8 digits together (the integer
+//!   digits shifted next to the fraction's), the three cells of such a row in one AVX2
+//!   sequence ([`Layout::values`]); else each run by itself ([`digits_value`], SWAR).
 //! - It takes a row of three plain decimals (`-` allowed first, at most one point, at most 8
 //!   digits on each side of it) ending in `\n` within the 32 bytes, and gives the values that
 //!   [`super::fast_decimal`] gives: the same integer mantissa `m <= 2^53` divided once by the
 //!   same power of ten. Any other row (`+`, an exponent, `\r\n`, a longer row or cell, fewer
 //!   than 32 bytes left, ...) is `None`, and the caller reads it the scalar way.
 
-use std::arch::x86_64::__m256i;
+use std::arch::x86_64::{__m256d, __m256i};
 
 use pulp::x86::V3;
 
@@ -96,6 +97,12 @@ struct Shape {
 struct Layout {
     shape: Shape,
     cells: [CellLayout; 3],
+    /// Every cell has at most 8 digits: the three are converted together ([`Layout::values`]).
+    joined: bool,
+    /// Per cell, `10^f` and the sign (`-0.0` for a negative cell, else `0.0`), and a fourth
+    /// lane that divides 0 by 1.
+    divisors: [f64; 4],
+    signs: [f64; 4],
 }
 
 /// One cell of a [`Layout`]. Digit runs are read as the 8-byte word before their end (at
@@ -165,10 +172,13 @@ impl WideRows {
         // Row bytes `start - 8..` as the words' frame: the word ending at row byte `e` is
         // `row[e..e + 8]`.
         let row = bytes.get(start - 8..)?;
-        Some((
-            [time.read(row)?, width.read(row)?, effort.read(row)?],
-            start + len as usize + 1,
-        ))
+        let values = if layout.joined {
+            let words = [time.digits(row)?, width.digits(row)?, effort.digits(row)?];
+            layout.values(self.simd, words)
+        } else {
+            [time.read(row)?, width.read(row)?, effort.read(row)?]
+        };
+        Some((values, start + len as usize + 1))
     }
 }
 
@@ -180,14 +190,47 @@ impl Layout {
         }
         let first = shape.comma.trailing_zeros();
         let second = (shape.comma & (shape.comma - 1)).trailing_zeros();
+        let cells = [
+            CellLayout::of(&shape, 0, first)?,
+            CellLayout::of(&shape, first + 1, second)?,
+            CellLayout::of(&shape, second + 1, shape.len)?,
+        ];
+        let lane = |f: fn(&CellLayout) -> f64, fourth: f64| {
+            [f(&cells[0]), f(&cells[1]), f(&cells[2]), fourth]
+        };
         Some(Layout {
             shape,
-            cells: [
-                CellLayout::of(&shape, 0, first)?,
-                CellLayout::of(&shape, first + 1, second)?,
-                CellLayout::of(&shape, second + 1, shape.len)?,
-            ],
+            cells,
+            joined: cells.iter().all(|c| c.joined),
+            divisors: lane(|c| c.divisor, 1.0),
+            signs: lane(|c| if c.negative { -0.0 } else { 0.0 }, 0.0),
         })
+    }
+
+    /// The three cells' values from their joined digit words ([`CellLayout::digits`]), at
+    /// once: the SWAR steps of [`digits_value`] as AVX2 multiply-adds (pairs, quads, eights),
+    /// then one conversion, one division and one sign flip for the three. The same integers
+    /// and the same correctly rounded quotients as [`CellLayout::read`].
+    #[inline(always)]
+    fn values(&self, simd: V3, [a, b, c]: [u64; 3]) -> [f64; 3] {
+        let (avx, avx2) = (simd.avx, simd.avx2);
+        let digits = avx._mm256_set_epi64x(0, c as i64, b as i64, a as i64);
+        // Byte 2k is the more significant digit of pair k: 10 d[2k] + d[2k+1] (i16 [10, 1]).
+        let pairs = avx2._mm256_maddubs_epi16(digits, avx._mm256_set1_epi16(0x010A));
+        // 100 pair[2k] + pair[2k+1] (i16 [100, 1]): two 4-digit numbers per word.
+        let quads = avx2._mm256_madd_epi16(pairs, avx._mm256_set1_epi32(0x0001_0064));
+        // Both below 10^4, packed to u16 within each 128-bit half, then 10^4 hi + lo.
+        let packed = avx2._mm256_packus_epi32(quads, quads);
+        let eights = avx2._mm256_madd_epi16(packed, avx._mm256_set1_epi32(0x0001_2710));
+        // Halves hold [a, b, a, b] and [c, 0, c, 0]: gather a, b, c, 0 into the low half.
+        let order = avx._mm256_setr_epi32(0, 1, 4, 5, 0, 0, 0, 0);
+        let mantissas = avx2._mm256_permutevar8x32_epi32(eights, order);
+        let mantissas = avx._mm256_cvtepi32_pd(avx._mm256_castsi256_si128(mantissas));
+        let divisors: __m256d = pulp::bytemuck::cast(self.divisors);
+        let signs: __m256d = pulp::bytemuck::cast(self.signs);
+        let values = avx._mm256_xor_pd(avx._mm256_div_pd(mantissas, divisors), signs);
+        let [time, width, effort, _]: [f64; 4] = pulp::bytemuck::cast(values);
+        [time, width, effort]
     }
 }
 
@@ -225,15 +268,24 @@ impl CellLayout {
         })
     }
 
+    /// A joined cell's digit word in `row` (the row's bytes from 8 before its start): its
+    /// integer digits shifted next to its fraction digits, one digit value per byte.
+    #[inline(always)]
+    fn digits(&self, row: &[u8]) -> Option<u64> {
+        let int = word(row, self.int_end)? & self.int_keep;
+        let frac = word(row, self.frac_end)? & self.frac_keep;
+        Some((int >> self.int_shift) | frac)
+    }
+
     /// This cell's value in `row`, the row's bytes from 8 before its start.
     #[inline(always)]
     fn read(&self, row: &[u8]) -> Option<f64> {
-        let int = word(row, self.int_end)? & self.int_keep;
-        let frac = word(row, self.frac_end)? & self.frac_keep;
         let mantissa = if self.joined {
             // At most 8 digits: below 10^8, exact.
-            digits_value((int >> self.int_shift) | frac)
+            digits_value(self.digits(row)?)
         } else {
+            let int = word(row, self.int_end)? & self.int_keep;
+            let frac = word(row, self.frac_end)? & self.frac_keep;
             let mantissa = digits_value(int) * self.frac_scale + digits_value(frac);
             if mantissa > SAFE_MANTISSA {
                 return None;
