@@ -183,36 +183,22 @@ impl Curve {
     /// The viscoelastic fit samples: in contact, strain > 0, pinned (if [`Curve::pinned`] says),
     /// and (with a rate) farther than `guard` samples from the peak.
     pub fn fit_set(&self) -> FitSet {
-        let capacity = self.strain.len();
-        let mut set = FitSet {
-            strain: Vec::with_capacity(capacity),
-            stress_pa: Vec::with_capacity(capacity),
-            rate_per_s: self
-                .rate_per_s
-                .as_ref()
-                .map(|_| Vec::with_capacity(capacity)),
-            ..FitSet::default()
-        };
-        for (i, (&e, &s)) in self.strain.iter().zip(&self.stress_pa).enumerate() {
-            let unpinned = self.pinned.as_ref().is_some_and(|p| !p[i]);
-            if e <= 0.0
-                || unpinned
-                || (self.rate_per_s.is_some() && i.abs_diff(self.peak) <= self.guard)
-            {
-                continue;
-            }
-            set.strain.push(e);
-            set.stress_pa.push(s);
-            if let (Some(out), Some(rate)) = (set.rate_per_s.as_mut(), self.rate_per_s.as_ref()) {
-                out.push(rate[i]);
-            }
-            if i <= self.peak {
-                set.compression += 1;
-            } else {
-                set.release += 1;
-            }
+        let kept: Vec<usize> = (0..self.strain.len())
+            .filter(|&i| {
+                let unpinned = self.pinned.as_ref().is_some_and(|p| !p[i]);
+                let near_peak = self.rate_per_s.is_some() && i.abs_diff(self.peak) <= self.guard;
+                self.strain[i] > 0.0 && !unpinned && !near_peak
+            })
+            .collect();
+        let pick = |xs: &[f64]| kept.iter().map(|&i| xs[i]).collect();
+        let compression = kept.partition_point(|&i| i <= self.peak);
+        FitSet {
+            strain: pick(&self.strain),
+            stress_pa: pick(&self.stress_pa),
+            rate_per_s: self.rate_per_s.as_deref().map(pick),
+            compression,
+            release: kept.len() - compression,
         }
-        set
     }
 }
 
