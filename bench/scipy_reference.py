@@ -1,4 +1,7 @@
-# Equivalent numpy/scipy estimate for the benchmark: Savitzky-Golay + curve_fit of Hunt-Crossley.
+# Minimal numpy/scipy estimate for the benchmark: one Savitzky-Golay derivative and one
+# curve_fit of Hunt-Crossley per file. It does less than `sortcell estimate` (no checks,
+# contact detection, moduli, Kelvin-Voigt or hysteresis); bench/scipy_equivalent.py does the
+# same work.
 import sys, glob, numpy as np
 from scipy.signal import savgol_filter
 from scipy.optimize import curve_fit
