@@ -160,15 +160,15 @@ impl WideRows {
             point: classes.point & in_row,
             minus: classes.minus & in_row,
         };
-        let layout = match self.layout {
-            Some(layout) if layout.shape == shape => layout,
-            _ => {
-                let layout = Layout::of(shape)?;
-                self.layout = Some(layout);
-                layout
-            }
-        };
-        let [time, width, effort] = layout.cells;
+        if self
+            .layout
+            .as_ref()
+            .is_none_or(|layout| layout.shape != shape)
+        {
+            self.layout = Some(Layout::of(shape)?);
+        }
+        let layout = self.layout.as_ref()?;
+        let [time, width, effort] = &layout.cells;
         // Row bytes `start - 8..` as the words' frame: the word ending at row byte `e` is
         // `row[e..e + 8]`.
         let row = bytes.get(start - 8..)?;
