@@ -69,13 +69,7 @@ pub fn fit_hunt_crossley(
 fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCrossley> {
     let mut ln_stress = vec![0.0; stress.len()];
     ln_into(stress, &mut ln_stress);
-    let mut log_form = NormalSums::<3>::default();
-    for (((&l, &s), &r), &ln_s) in ln_strain.iter().zip(stress).zip(rate).zip(&ln_stress) {
-        if s > 0.0 {
-            log_form.push([1.0, l, r], ln_s, s * s);
-        }
-    }
-    let b = log_form.solve()?;
+    let b = log_form_normal_sums(ln_strain, rate, stress, &ln_stress).solve()?;
     let k0 = b[0].exp();
     let n0 = b[1].clamp(0.05, MAX_EXPONENT / 2.0);
     let eta0 = b[2] * k0;
@@ -101,7 +95,8 @@ fn fit_viscous(ln_strain: &[f64], stress: &[f64], rate: &[f64]) -> Option<HuntCr
 /// same with AVX2.
 const LANES: usize = 8;
 type Lanes = [f64; LANES];
-/// Per lane: `J^T J` upper triangle (00, 01, 02, 11, 12, 22), `J^T r` (0, 1, 2), cost.
+/// Ten sums per lane: the viscous model's `J^T J` upper triangle (00, 01, 02, 11, 12, 22),
+/// `J^T r` (0, 1, 2) and cost, or the log form's weighted sums ([`LogFormSums`]).
 type LaneSums = [Lanes; 10];
 
 /// The viscous model's normal equations at `[K, eta, n]` in one pass that also forms
@@ -146,30 +141,28 @@ impl pulp::WithSimd for ViscousSums<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> LaneSums {
-        fn chunks(xs: &[f64]) -> std::slice::ChunksExact<'_, f64> {
-            xs.chunks_exact(LANES)
-        }
-        let mut sums = [[0.0; LANES]; 10];
-        let rows = chunks(self.ln_strain)
-            .zip(chunks(self.rate))
-            .zip(chunks(self.stress));
-        for ((l, r), s) in rows {
-            let get = |xs: &[f64]| lanes(|i| xs[i]);
-            self.add(&mut sums, [get(l), get(r), get(s)], LANES);
-        }
-        // The last samples in lanes `0..count`, the other lanes zero and left out.
-        let tails = [self.ln_strain, self.rate, self.stress].map(|xs| chunks(xs).remainder());
-        let count = tails.iter().map(|t| t.len()).min().unwrap_or(0);
-        let pad = |xs: &[f64]| lanes(|i| xs.get(i).copied().unwrap_or(0.0));
-        self.add(&mut sums, tails.map(pad), count);
-        sums
+        let mut sums = ViscousLanes {
+            params: self.params,
+            sums: [[0.0; LANES]; 10],
+        };
+        // The model has three columns; the fourth is left unread.
+        let columns = [self.ln_strain, self.rate, self.stress, self.stress];
+        for_each_lane_chunk(columns, &mut sums);
+        sums.sums
     }
 }
 
-impl ViscousSums<'_> {
-    /// Adds the rows `[ln strain, rate, stress]` in the first `count` lanes.
+/// The running lane sums of [`ViscousSums`] at its parameters.
+struct ViscousLanes {
+    params: [f64; 3],
+    sums: LaneSums,
+}
+
+impl AddLanes for ViscousLanes {
+    /// Adds the rows `[ln strain, rate, stress, _]` in the first `count` lanes.
     #[inline(always)]
-    fn add(&self, sums: &mut LaneSums, [l, r, s]: [Lanes; 3], count: usize) {
+    fn add(&mut self, [l, r, s, _]: [Lanes; 4], count: usize) {
+        let sums = &mut self.sums;
         let [k, eta, n] = self.params;
         // 1 in the lanes used (the multiplications by it fold away in the full chunks).
         let used = lanes(|i| if i < count { 1.0 } else { 0.0 });
@@ -195,6 +188,106 @@ impl ViscousSums<'_> {
             *sum = lanes(|i| sum[i] + term[i]);
         }
     }
+}
+
+/// The log form's weighted normal equations: regressors `[1, ln strain, rate]`, observation
+/// `ln stress`, weight `stress²`; the samples with `stress <= 0` are left out (their `ln` is
+/// not a number). Summed like [`viscous_normal_equations`].
+fn log_form_normal_sums(
+    ln_strain: &[f64],
+    rate: &[f64],
+    stress: &[f64],
+    ln_stress: &[f64],
+) -> NormalSums<3> {
+    let lanes = pulp::Arch::new().dispatch(LogFormSums {
+        ln_strain,
+        rate,
+        stress,
+        ln_stress,
+    });
+    let [w, wl, wr, wll, wlr, wrr, wy, wly, wry, count] =
+        lanes.map(|lane| lane.iter().sum::<f64>());
+    NormalSums::from_sums(
+        Matrix3::new(w, wl, wr, 0.0, wll, wlr, 0.0, 0.0, wrr),
+        Vector3::new(wy, wly, wry),
+        count as usize,
+    )
+}
+
+/// The lane sums of [`log_form_normal_sums`] (as [`ViscousSums`]): `w`, `w l`, `w r`, `w l²`,
+/// `w l r`, `w r²`, `w y`, `w l y`, `w r y` and the samples used.
+struct LogFormSums<'a> {
+    ln_strain: &'a [f64],
+    rate: &'a [f64],
+    stress: &'a [f64],
+    ln_stress: &'a [f64],
+}
+
+impl pulp::WithSimd for LogFormSums<'_> {
+    type Output = LaneSums;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> LaneSums {
+        let mut sums = LogFormLanes([[0.0; LANES]; 10]);
+        let columns = [self.ln_strain, self.rate, self.stress, self.ln_stress];
+        for_each_lane_chunk(columns, &mut sums);
+        sums.0
+    }
+}
+
+/// The running lane sums of [`LogFormSums`].
+struct LogFormLanes(LaneSums);
+
+impl AddLanes for LogFormLanes {
+    /// Adds the rows `[ln strain, rate, stress, ln stress]` in the first `count` lanes.
+    #[inline(always)]
+    fn add(&mut self, [l, r, s, ln_s]: [Lanes; 4], count: usize) {
+        let sums = &mut self.0;
+        let used = lanes(|i| if i < count && s[i] > 0.0 { 1.0 } else { 0.0 });
+        let w = lanes(|i| used[i] * s[i] * s[i]);
+        let y = lanes(|i| if used[i] > 0.0 { ln_s[i] } else { 0.0 });
+        let terms = [
+            w,
+            lanes(|i| w[i] * l[i]),
+            lanes(|i| w[i] * r[i]),
+            lanes(|i| w[i] * l[i] * l[i]),
+            lanes(|i| w[i] * l[i] * r[i]),
+            lanes(|i| w[i] * r[i] * r[i]),
+            lanes(|i| w[i] * y[i]),
+            lanes(|i| w[i] * l[i] * y[i]),
+            lanes(|i| w[i] * r[i] * y[i]),
+            used,
+        ];
+        for (sum, term) in sums.iter_mut().zip(terms) {
+            *sum = lanes(|i| sum[i] + term[i]);
+        }
+    }
+}
+
+/// Lane sums that take [`LANES`] rows of four columns at a time (a trait, not a closure: a
+/// closure's body may not be inlined into the SIMD entry of [`pulp::Arch::dispatch`]).
+trait AddLanes {
+    /// Adds the rows in lanes `0..count`; the other lanes hold zeros and must add nothing.
+    fn add(&mut self, rows: [Lanes; 4], count: usize);
+}
+
+/// Calls `sums.add(rows, count)` for the samples of four columns (the shortest bounds them),
+/// [`LANES`] at a time: every lane used (`count == LANES`), then the last samples in lanes
+/// `0..count` with the other lanes zero. (Four zipped columns: a generic number of them, as
+/// an array of iterators, compiled to code half as fast.)
+#[inline(always)]
+fn for_each_lane_chunk([a, b, c, d]: [&[f64]; 4], sums: &mut impl AddLanes) {
+    fn chunks(xs: &[f64]) -> std::slice::ChunksExact<'_, f64> {
+        xs.chunks_exact(LANES)
+    }
+    let get = |xs: &[f64]| lanes(|i| xs[i]);
+    for (((a, b), c), d) in chunks(a).zip(chunks(b)).zip(chunks(c)).zip(chunks(d)) {
+        sums.add([get(a), get(b), get(c), get(d)], LANES);
+    }
+    let len = a.len().min(b.len()).min(c.len()).min(d.len());
+    let first = len - len % LANES;
+    let pad = |x: &[f64]| lanes(|i| x.get(first + i).copied().unwrap_or(0.0));
+    sums.add([pad(a), pad(b), pad(c), pad(d)], len - first);
 }
 
 /// The lanes `[f(0), .., f(LANES - 1)]`.
@@ -328,6 +421,40 @@ mod tests {
             }
             for (g, w) in got.jtj.iter().zip(want.jtj.iter()) {
                 assert!(close(*g, *w), "{len}: jtj {g} vs {w}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_log_form_lane_sums_solve_like_pushed_sums() {
+        for len in [3, LANES, 2 * LANES + 5, 300] {
+            let ln_strain: Vec<f64> = (0..len).map(|i| -3.0 + 0.01 * i as f64).collect();
+            let rate: Vec<f64> = (0..len).map(|i| 0.03 * (i as f64 * 0.7).cos()).collect();
+            // Some stresses at or below zero: left out by both.
+            let stress: Vec<f64> = (0..len).map(|i| -50.0 + 40.0 * i as f64).collect();
+            let ln_stress: Vec<f64> = stress.iter().map(|s| s.ln()).collect();
+            let mut pushed = NormalSums::<3>::default();
+            for i in 0..len {
+                if stress[i] > 0.0 {
+                    pushed.push(
+                        [1.0, ln_strain[i], rate[i]],
+                        ln_stress[i],
+                        stress[i] * stress[i],
+                    );
+                }
+            }
+            let lanes = log_form_normal_sums(&ln_strain, &rate, &stress, &ln_stress);
+            assert_eq!(lanes.count(), pushed.count(), "{len}");
+            match (lanes.solve(), pushed.solve()) {
+                (Some(a), Some(b)) => {
+                    for (x, y) in a.iter().zip(b.iter()) {
+                        assert!(
+                            (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                            "{len}: {a} vs {b}"
+                        );
+                    }
+                }
+                (a, b) => assert_eq!(a.is_some(), b.is_some(), "{len}"),
             }
         }
     }

@@ -124,6 +124,12 @@ impl<const N: usize> NormalSums<N> {
         self.count += 1;
     }
 
+    /// The normal equations from sums formed elsewhere: `X^T W X` (its upper triangle is
+    /// used), `X^T W y` and the number of observations.
+    pub fn from_sums(xtx: SMatrix<f64, N, N>, xty: SVector<f64, N>, count: usize) -> Self {
+        Self { xtx, xty, count }
+    }
+
     /// Number of observations pushed.
     pub fn count(&self) -> usize {
         self.count
