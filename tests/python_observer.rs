@@ -158,7 +158,9 @@ fn the_python_observer_prints_a_live_cells_estimates() {
 /// that bumps a type name fails here until both are updated.
 #[test]
 fn the_readme_and_the_observer_name_the_payloads_as_the_cell_does() {
-    use sortcell::ipc::{EstimateMsg, GripperSample, Heartbeat, SkillCommand, SkillResult};
+    use sortcell::ipc::{
+        EstimateMsg, GripperSample, Heartbeat, SkillCommand, SkillResult, SqueezeVerdict,
+    };
     let source = std::fs::read_to_string(repo().join("cell/src/ipc/payload.rs")).unwrap();
     let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
     let observer = std::fs::read_to_string(repo().join("examples/python/observe.py")).unwrap();
@@ -168,6 +170,7 @@ fn the_readme_and_the_observer_name_the_payloads_as_the_cell_does() {
         ("SkillCommand", size_of::<SkillCommand>()),
         ("SkillResult", size_of::<SkillResult>()),
         ("Heartbeat", size_of::<Heartbeat>()),
+        ("SqueezeVerdict", size_of::<SqueezeVerdict>()),
     ];
     for (name, size) in sizes {
         // `#[type_name("sortcell::v1::EstimateMsg")]` ... `pub struct EstimateMsg {`

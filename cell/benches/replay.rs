@@ -55,6 +55,7 @@ fn recording() -> &'static PathBuf {
                     profile: robots::device::SqueezeProfile::CONSTANT,
                     lift_while_squeezing: false,
                     early_decision: false,
+                    budget_s: None,
                 },
                 count: OBJECTS,
                 seed: 1,

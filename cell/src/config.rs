@@ -96,6 +96,9 @@ impl Gripper {
 /// Wall-clock deadlines (s) of the config's `timeouts:`: from 10 ms (no process answers a
 /// command faster) to an hour (a phase that takes longer is a hung cell, not a slow one).
 pub const TIMEOUT_RANGE_S: RangeInclusive<f64> = 0.01..=3600.0;
+/// Accepted `squeeze.budget_s` (device time): from a few samples of the fastest device to far
+/// beyond the study's slowest squeeze.
+pub const SQUEEZE_BUDGET_RANGE_S: RangeInclusive<f64> = 0.05..=600.0;
 /// `squeeze.target_strain`: below 1 % the squeeze measures the width noise, not the material;
 /// beyond 95 % the jaws close on themselves.
 pub const TARGET_STRAIN_RANGE: RangeInclusive<f64> = 0.01..=0.95;
@@ -146,6 +149,8 @@ struct SqueezeFile {
     lift_while_squeezing: bool,
     #[serde(default)]
     early_decision: bool,
+    #[serde(default)]
+    budget_s: Option<Spanned<f64>>,
 }
 
 /// One `squeeze.speed_changes` entry.
@@ -236,6 +241,9 @@ pub struct SqueezeParams {
     /// `early_decision:` stop squeezing once the policy's answer is certain (the policy's
     /// `decision:` says how certain).
     pub early_decision: bool,
+    /// `budget_s:` the compression ends once the squeeze has lasted this long (device time),
+    /// beside the target strain and the force limit; none: no time budget.
+    pub budget_s: Option<f64>,
 }
 
 /// Wall-clock timeouts of each phase (simulated time runs as fast as the machine allows, so a
@@ -373,6 +381,11 @@ impl CellConfig {
             profile,
             lift_while_squeezing: s.lift_while_squeezing,
             early_decision: s.early_decision,
+            budget_s: s
+                .budget_s
+                .as_ref()
+                .map(|b| within("squeeze.budget_s", b, &SQUEEZE_BUDGET_RANGE_S, " s"))
+                .transpose()?,
         };
         let t = &raw.timeouts;
         let timeout = |key: &str, v: &Spanned<f64>| within(key, v, &TIMEOUT_RANGE_S, " s");

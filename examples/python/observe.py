@@ -51,14 +51,14 @@ def static_string(capacity):
 
 
 class EstimateMsg(ctypes.Structure):
-    """`sortcell::v1::EstimateMsg` on `<prefix>/<cell>/<arm>/estimates`. NaN = absent."""
+    """`sortcell::v3::EstimateMsg` on `<prefix>/<cell>/<arm>/estimates`. NaN = absent."""
 
-    TYPE_NAME = "sortcell::v2::EstimateMsg"
-    SIZE = 320
+    TYPE_NAME = "sortcell::v3::EstimateMsg"
+    SIZE = 352
     _fields_ = [
         ("object_id", ctypes.c_uint64),
         ("attempt", ctypes.c_uint32),
-        ("is_final", ctypes.c_uint32),  # 0 running, 1 final
+        ("kind", ctypes.c_uint32),  # 0 running, 1 final, 2 provisional
         ("status", ctypes.c_uint32),  # 0 ok, 1 rejected
         ("samples", ctypes.c_uint32),
         ("run_id", ctypes.c_uint32),  # the run's identity (a new run, a new id)
@@ -78,6 +78,10 @@ class EstimateMsg(ctypes.Structure):
         ("hc_n", ctypes.c_double),
         ("hc_r2", ctypes.c_double),
         ("hysteresis_energy_j", ctypes.c_double),
+        ("hc_k_se_pa", ctypes.c_double),  # provisional: standard errors of K, eta, n
+        ("hc_eta_se_pa_s", ctypes.c_double),
+        ("hc_n_se", ctypes.c_double),
+        ("time_s", ctypes.c_double),  # provisional: device time of its last sample
         ("reason", static_string(128)),
     ]
 
@@ -88,13 +92,14 @@ class EstimateMsg(ctypes.Structure):
 
 
 STATUS = {0: "ok", 1: "rejected"}
+KIND = {0: "running", 1: "final", 2: "provisional"}
 
 if ctypes.sizeof(EstimateMsg) != EstimateMsg.SIZE:
     raise SystemExit(f"EstimateMsg is {ctypes.sizeof(EstimateMsg)} bytes, the cell's {EstimateMsg.SIZE}")
 
 # --- End of the wire layouts. -------------------------------------------------------------------
 
-TOPICS = ("gripper_samples", "estimates", "commands", "results", "heartbeat")
+TOPICS = ("gripper_samples", "estimates", "commands", "results", "heartbeat", "verdicts")
 
 
 def cell_config(cell, root=None):
@@ -145,8 +150,9 @@ def as_dict(msg):
             value = [None if math.isnan(v) else v for v in value]
         elif name == "status":
             value = STATUS.get(value, f"unknown code {value}")
-        elif name == "is_final":
-            value = bool(value)
+        elif name == "kind":
+            out["is_final"] = value == 1
+            value = KIND.get(value, f"unknown code {value}")
         elif isinstance(value, float) and math.isnan(value):
             value = None
         out[name] = value
@@ -160,7 +166,7 @@ def fmt(value, scale=1.0, digits=1):
 def human(e):
     """One line per estimate, the policy's features first."""
     line = (
-        f"object {e['object_id']:>5} attempt {e['attempt']} {'final  ' if e['is_final'] else 'running'} "
+        f"object {e['object_id']:>5} attempt {e['attempt']} {e['kind']:<11} "
         f"{e['status']:<8} samples {e['samples']:>5}  "
         f"K {fmt(e['hc_k_pa'], 1e3)} kPa  eta {fmt(e['hc_eta_pa_s'], 1e3)} kPa s  "
         f"n {fmt(e['hc_n'], digits=2)}  R2 {fmt(e['hc_r2'], digits=3)}  "
@@ -249,7 +255,7 @@ def main():
     parser.add_argument("--prefix", default="sortcell", help="first segment of the service names (the config's service_prefix)")
     parser.add_argument("--root", help="iceoryx2 root directory (default: iceoryx2's, /tmp/iceoryx2/ on Linux)")
     parser.add_argument("--list", action="store_true", help="list the cell's services and exit")
-    parser.add_argument("--running", action="store_true", help="also print the running estimates during each squeeze")
+    parser.add_argument("--running", action="store_true", help="also print the running and provisional estimates during each squeeze")
     parser.add_argument("--json", action="store_true", help="one JSON object per estimate")
     parser.add_argument("--count", type=int, help="exit after this many final estimates")
     parser.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the cell to appear (default 30)")

@@ -4,7 +4,7 @@
 //! (every [`Feature`] the estimator computes, here and nowhere else).
 //!
 //! During a squeeze, [`certain_class`] is [`Policy::certain_class`] over a provisional estimate's
-//! intervals, once its fit separates `eta` from `K` ([`ProvisionalIntervals`]): what the final estimate would be if the squeeze stopped
+//! intervals, once its fit separates `eta` from `K`: what the final estimate would be if the squeeze stopped
 //! now. The Hunt-Crossley K, eta and n: the estimate plus and minus `sigmas` standard errors (the
 //! model's parameters do not depend on where the squeeze stops). The maximum strain and force:
 //! at least what they are now (a squeeze that went on would reach more; so a soft item is never
@@ -13,7 +13,7 @@
 //! hysteresis energy (the release is still to come): unbounded, so a box that names them is
 //! never certain.
 
-use crate::estimate::{MaterialEstimate, Provisional};
+use crate::estimate::{HcErrors, MaterialEstimate};
 use crate::policy::{Classification, Feature, FeatureSource, IntervalSource, Policy};
 
 /// The class and bin of an estimate under `policy`.
@@ -40,33 +40,37 @@ impl FeatureSource for MaterialEstimate {
     }
 }
 
-/// The class a provisional estimate certainly has at `sigmas` standard errors (module doc), or
-/// `None` while it is not certain. Never before the fit tells `eta` from `K` (after a speed
-/// change, or with a release): until then its `K` is `K + eta rate`, a biased estimate however
-/// small its error.
+/// The class an estimate with the Hunt-Crossley fit's standard errors `errors` certainly has at
+/// `sigmas` standard errors (module doc), or `None` while it is not certain. Never before the
+/// fit tells `eta` from `K` (after a speed change, or with a release): until then its `K` is
+/// `K + eta rate`, a biased estimate however small its error. `features` is a provisional
+/// estimate, in process or as the estimator published it.
 pub fn certain_class(
     policy: &Policy,
-    provisional: &Provisional,
+    features: &dyn FeatureSource,
+    errors: Option<&HcErrors>,
     sigmas: f64,
 ) -> Option<Classification> {
-    provisional.errors?.eta_pa_s?;
+    let errors = errors?;
+    errors.eta_pa_s?;
     policy.certain_class(&ProvisionalIntervals {
-        provisional,
+        features,
+        errors,
         sigmas,
     })
 }
 
 /// A provisional estimate's intervals at `sigmas` standard errors (module doc).
-#[derive(Clone, Copy, Debug)]
-pub struct ProvisionalIntervals<'a> {
-    pub provisional: &'a Provisional,
-    pub sigmas: f64,
+#[derive(Clone, Copy)]
+struct ProvisionalIntervals<'a> {
+    features: &'a dyn FeatureSource,
+    errors: &'a HcErrors,
+    sigmas: f64,
 }
 
 impl IntervalSource for ProvisionalIntervals<'_> {
     fn interval(&self, feature: Feature) -> Option<(f64, f64)> {
-        let estimate = &self.provisional.estimate;
-        let errors = self.provisional.errors.as_ref();
+        let errors = self.errors;
         let around = |x: f64, se: f64| (x - self.sigmas * se, x + self.sigmas * se);
         if matches!(
             feature,
@@ -74,11 +78,11 @@ impl IntervalSource for ProvisionalIntervals<'_> {
         ) {
             return Some((f64::NEG_INFINITY, f64::INFINITY));
         }
-        let value = estimate.feature(feature)?;
+        let value = self.features.feature(feature)?;
         match feature {
-            Feature::HcKPa => Some(around(value, errors?.k_pa)),
-            Feature::HcEtaPaS => Some(around(value, errors?.eta_pa_s?)),
-            Feature::HcN => Some(around(value, errors?.n)),
+            Feature::HcKPa => Some(around(value, errors.k_pa)),
+            Feature::HcEtaPaS => Some(around(value, errors.eta_pa_s?)),
+            Feature::HcN => Some(around(value, errors.n)),
             Feature::MaxStrain | Feature::MaxForceN => Some((value, f64::INFINITY)),
             // The linear modulus (the others returned above).
             _ => Some((value, value)),

@@ -1,46 +1,85 @@
 //! The early decision: stop squeezing once the policy's answer is certain.
 //!
-//! [`EarlyDecision`] is a [`SqueezeWatch`]: it feeds every sample of the squeeze into its own
-//! [`OnlineEstimator`] and, every [`PROVISIONAL_EVERY`] samples of the compression (every
-//! [`PROVISIONAL_GROWTH`] more samples once that is more: a slow squeeze has hundreds), forms the
-//! provisional estimate (the samples so far as if the squeeze ended there, with the
-//! Hunt-Crossley fit's standard errors) and asks the policy for the class those intervals leave
-//! no doubt about ([`crate::classify::certain_class`], at the policy's `decision.sigmas`). Once
-//! one is certain it releases: the compression ends there, the jaws open, the final estimate is
-//! made of the samples streamed as always. A squeeze that never becomes certain ends at its
-//! budget (strain, force) and is decided as before.
+//! A squeeze's provisional estimates (the samples so far as if the squeeze ended there, with
+//! the Hunt-Crossley fit's standard errors) are due on a [`ProvisionalSchedule`] counted in the
+//! messages of its stream: after the [`PROVISIONAL_EVERY`]th, every [`PROVISIONAL_EVERY`] more,
+//! and past 40 every [`PROVISIONAL_GROWTH`] more (a slow squeeze has thousands). Both ends of
+//! the line count the same messages, so the device node knows when a verdict is due.
+//! [`provisional`] forms one while the jaws still compress. The policy names the class its
+//! intervals leave no doubt about ([`crate::classify::certain_class`], at the policy's
+//! `decision.sigmas`); once one is certain the squeeze releases: the compression ends there,
+//! the jaws open, the final estimate is made of the samples streamed as always. A squeeze that
+//! never becomes certain ends at its budget and is decided as before.
 //!
-//! The watch does not decide the object's class: whoever classifies the final estimate does
+//! On the line the three steps run in three processes (the estimator forms the provisional
+//! estimates, the orchestrator asks the policy, the device node releases). [`EarlyDecision`]
+//! is the same decision in one process, a [`SqueezeWatch`] (the skills' tests and benchmarks).
+//! It does not decide the object's class: whoever classifies the final estimate does
 //! ([`crate::classify::classify`]); the provisional class is kept for the record
 //! ([`EarlyDecision::decided`]).
 
 use robots::device::{RawSample, SqueezeControl};
 
 use crate::classify::certain_class;
-use crate::estimate::{OnlineEstimator, Phase};
+use crate::estimate::{OnlineEstimator, Phase, Provisional};
 use crate::policy::{Classification, Policy};
 use crate::squeeze::{estimate_options, SqueezeStart, SqueezeWatch};
 
-/// Compression samples between two provisional estimates (each is a batch estimate of the
-/// samples so far: a few tens of microseconds for a fast squeeze).
+/// Stream messages between two provisional estimates (each is a batch estimate of the samples
+/// so far: a few tens of microseconds for a fast squeeze).
 pub const PROVISIONAL_EVERY: usize = 4;
 
-/// Past 40 compression samples the next provisional estimate waits for 10 % more samples: each
-/// is a batch estimate of all the samples so far (its speed segments cost the square of their
-/// number), so a fixed interval made a slow squeeze's decision cost grow with the cube of its
-/// samples; a geometric one keeps it within a few final estimates' worth, and decides at most
-/// 10 % of the samples later.
+/// Past 40 messages the next provisional estimate waits for 10 % more: each is a batch estimate
+/// of all the samples so far (its speed segments cost the square of their number), so a fixed
+/// interval made a slow squeeze's decision cost grow with the cube of its samples; a geometric
+/// one keeps it within a few final estimates' worth, and decides at most 10 % of the samples
+/// later.
 pub const PROVISIONAL_GROWTH: f64 = 1.1;
 
-/// The decision during one squeeze (module doc).
+/// When a squeeze's provisional estimates are due (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProvisionalSchedule {
+    next: usize,
+}
+
+impl Default for ProvisionalSchedule {
+    fn default() -> Self {
+        ProvisionalSchedule {
+            next: PROVISIONAL_EVERY,
+        }
+    }
+}
+
+impl ProvisionalSchedule {
+    /// Whether a provisional estimate is due after the stream's `count`th message (counted
+    /// from 1, every message once, in order).
+    pub fn due(&mut self, count: usize) -> bool {
+        if count < self.next {
+            return false;
+        }
+        let grown = (count as f64 * PROVISIONAL_GROWTH).ceil() as usize;
+        self.next = grown.max(count + PROVISIONAL_EVERY);
+        true
+    }
+}
+
+/// The provisional estimate of the samples `estimator` holds, while the jaws still compress
+/// (none before contact, during the release, or before enough samples).
+pub fn provisional(estimator: &OnlineEstimator) -> Option<Provisional> {
+    if estimator.running().phase != Phase::Compression {
+        return None;
+    }
+    estimator.provisional()
+}
+
+/// The decision during one squeeze, in one process (module doc).
 #[derive(Clone, Debug)]
 pub struct EarlyDecision<'a> {
     policy: &'a Policy,
     sigmas: f64,
     estimator: Option<OnlineEstimator>,
-    compression_samples: usize,
-    /// The compression sample of the next provisional estimate.
-    next_provisional: usize,
+    samples: usize,
+    schedule: ProvisionalSchedule,
     decided: Option<(Classification, f64)>,
 }
 
@@ -52,8 +91,8 @@ impl<'a> EarlyDecision<'a> {
             policy,
             sigmas,
             estimator: None,
-            compression_samples: 0,
-            next_provisional: PROVISIONAL_EVERY,
+            samples: 0,
+            schedule: ProvisionalSchedule::default(),
             decided: None,
         })
     }
@@ -67,8 +106,8 @@ impl<'a> EarlyDecision<'a> {
 impl SqueezeWatch for EarlyDecision<'_> {
     fn begin(&mut self, start: &SqueezeStart) {
         self.estimator = OnlineEstimator::new(estimate_options(start)).ok();
-        self.compression_samples = 0;
-        self.next_provisional = PROVISIONAL_EVERY;
+        self.samples = 0;
+        self.schedule = ProvisionalSchedule::default();
         self.decided = None;
     }
 
@@ -84,18 +123,12 @@ impl SqueezeWatch for EarlyDecision<'_> {
             self.estimator = None;
             return SqueezeControl::Continue;
         }
-        if estimator.running().phase != Phase::Compression {
+        self.samples += 1;
+        if !self.schedule.due(self.samples) {
             return SqueezeControl::Continue;
         }
-        self.compression_samples += 1;
-        if self.compression_samples < self.next_provisional {
-            return SqueezeControl::Continue;
-        }
-        let grown = (self.compression_samples as f64 * PROVISIONAL_GROWTH).ceil() as usize;
-        self.next_provisional = grown.max(self.compression_samples + PROVISIONAL_EVERY);
-        let decided = estimator
-            .provisional()
-            .and_then(|p| certain_class(self.policy, &p, self.sigmas));
+        let decided = provisional(estimator)
+            .and_then(|p| certain_class(self.policy, &p.estimate, p.errors.as_ref(), self.sigmas));
         match decided {
             Some(class) => {
                 self.decided = Some((class, sample.time_s));
@@ -127,6 +160,20 @@ mod tests {
         }])
         .unwrap();
         plan
+    }
+
+    #[test]
+    fn provisional_estimates_come_every_four_messages_then_ten_percent_apart() {
+        let mut schedule = ProvisionalSchedule::default();
+        let due: Vec<usize> = (1..=100).filter(|&n| schedule.due(n)).collect();
+        assert_eq!(
+            due,
+            [4, 8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 49, 54, 60, 66, 73, 81, 90, 100]
+        );
+        // A slow squeeze's thousands of samples: a few tens of estimates.
+        let mut schedule = ProvisionalSchedule::default();
+        let many = (1..=5000).filter(|&n| schedule.due(n)).count();
+        assert!((50..70).contains(&many), "{many}");
     }
 
     #[test]

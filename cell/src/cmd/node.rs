@@ -62,9 +62,6 @@ pub enum Command {
         /// Cell config (YAML), as given to `run`.
         #[arg(long)]
         config: String,
-        /// The policy the line runs with (the early decision reads it); default: the config's.
-        #[arg(long)]
-        policy: Option<String>,
         /// Simulated material library (YAML).
         #[arg(long)]
         materials: String,
@@ -101,6 +98,9 @@ pub enum Command {
         /// Arm service name (gen3, ur10).
         #[arg(long)]
         arm: String,
+        /// Publish the early decision's provisional estimates (the cell decides early).
+        #[arg(long)]
+        provisional: bool,
     },
 }
 
@@ -122,7 +122,6 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
         Command::Driver {
             common,
             config,
-            policy,
             materials,
             objects,
             objects_from_scenario,
@@ -137,10 +136,7 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
                 anyhow::bail!("--start-time-s must be finite and >= 0, got {start_time_s}");
             }
             let text = crate::files::load(config)?;
-            let mut config = CellConfig::from_yaml_str(&text, config)?;
-            if let Some(policy) = policy {
-                config.policy = policy.clone();
-            }
+            let config = CellConfig::from_yaml_str(&text, config)?;
             let ipc = IpcConfig::with_prefix(
                 &config.service_prefix,
                 &common.cell,
@@ -182,11 +178,15 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
                 lost_object: *lost_object,
             })?;
         }
-        Command::Estimator { common, arm } => {
+        Command::Estimator {
+            common,
+            arm,
+            provisional,
+        } => {
             let ipc =
                 IpcConfig::with_prefix(&common.prefix, &common.cell, arm)?.for_run(common.run_id);
             common.join(&ipc)?;
-            estimator::run(&ipc, &EstimatorFault::new(common.faults()?))?;
+            estimator::run(&ipc, &EstimatorFault::new(common.faults()?), *provisional)?;
         }
     }
     Ok(ExitCode::SUCCESS)

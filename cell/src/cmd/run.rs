@@ -21,8 +21,8 @@ use skills::policy::Policy;
 use crate::config::CellConfig;
 use crate::exit::Code;
 use crate::fault::{CommandLink, Fault, FaultPlan, FaultyLink};
-use crate::ipc::SkillCommand;
 use crate::ipc::{open_node, IpcConfig, NodeKind, Receiver, Sender};
+use crate::ipc::{SkillCommand, SqueezeVerdict};
 use crate::line::arm_service_name;
 use crate::line::cell::{run_loop, Inputs, IpcCell, ObjectTruth, PolicyParser};
 use crate::line::objects::{parse_object_list, resolve, ObjectEntry};
@@ -426,6 +426,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
         heartbeats: Receiver::open(&node, &ipc)?,
     };
     let commands = Sender::<SkillCommand>::open(&node, &ipc)?;
+    let verdicts = match config.squeeze.early_decision {
+        true => Some(Sender::<SqueezeVerdict>::open(&node, &ipc)?),
+        false => None,
+    };
     let faults_json = plan.faults.to_child_json();
     let mut driver_args = vec![
         "--cell".to_string(),
@@ -438,8 +442,6 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
         faults_json.clone(),
         "--config".to_string(),
         plan.config_path.clone(),
-        "--policy".to_string(),
-        plan.policy_path.clone(),
         "--materials".to_string(),
         args.materials.clone(),
         "--count".to_string(),
@@ -456,7 +458,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     if args.real_time {
         driver_args.push("--real-time".to_string());
     }
-    let estimator_args = vec![
+    let mut estimator_args = vec![
         "--cell".to_string(),
         cell_name.clone(),
         "--run-id".to_string(),
@@ -468,6 +470,9 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
         "--prefix".to_string(),
         ipc.prefix.clone(),
     ];
+    if config.squeeze.early_decision {
+        estimator_args.push("--provisional".to_string());
+    }
     let t = config.timeouts;
     let mut supervisor = Supervisor::start(
         &ipc,
@@ -510,6 +515,9 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<RunReport> {
     .with_object_timeout(
         Duration::try_from_secs_f64(t.object_s).context("timeouts.object_s is out of range")?,
     );
+    if let Some(verdicts) = verdicts {
+        cell = cell.with_verdicts(verdicts);
+    }
     if let Some(recording) = recording {
         cell.set_recording(recording);
     }

@@ -156,6 +156,7 @@ pub fn run(command: &Command) -> anyhow::Result<ExitCode> {
                         profile: Default::default(),
                         lift_while_squeezing: false,
                         early_decision: false,
+                        budget_s: None,
                     };
                     let object = SqueezedObject {
                         object_id: 0,

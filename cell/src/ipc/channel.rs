@@ -21,6 +21,7 @@
 //! | `commands` | 64 | lossless | 2 | 1 (the device node) |
 //! | `results` | 64 | lossless | 2 | 1 (the orchestrator) |
 //! | `heartbeat` | 16 | latest wins (safe overflow) | 4 | 8 |
+//! | `verdicts` | 64 | lossless | 2 | 1 (the device node) |
 //!
 //! Lossless: no safe overflow; a full subscriber buffer makes `send` retry until the
 //! subscriber takes samples, for at most the send timeout (default 2 s, see
@@ -92,7 +93,7 @@ fn qos(topic: Topic) -> Qos {
             max_publishers: 2,
             max_subscribers: OBSERVED_SUBSCRIBERS,
         },
-        Topic::Commands | Topic::Results => Qos {
+        Topic::Commands | Topic::Results | Topic::Verdicts => Qos {
             buffer: 64,
             lossless: true,
             max_publishers: 2,
@@ -715,7 +716,8 @@ mod tests {
         // A lossless topic would fail these sends with Backpressure once the stalled buffer
         // is full.
         for id in 0..3 * buffer {
-            tx.send(EstimateMsg::absent(id, 1, true)).unwrap();
+            tx.send(EstimateMsg::absent(id, 1, crate::ipc::EstimateKind::Final))
+                .unwrap();
             if id % buffer == 0 {
                 while reader.try_recv().unwrap().is_some() {}
             }

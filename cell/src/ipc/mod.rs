@@ -23,6 +23,6 @@ pub use node::{
     cleanup_stale, iceoryx2_config, node_census, open_node, remove_cell_files, IpcNode, NodeCensus,
 };
 pub use payload::{
-    CommandKind, EstimateMsg, EstimateStatus, GripperSample, Heartbeat, Message, ResultStatus,
-    SampleKind, SkillCommand, SkillResult,
+    CommandKind, EstimateKind, EstimateMsg, EstimateStatus, GripperSample, Heartbeat, Message,
+    ResultStatus, SampleKind, SkillCommand, SkillResult, SqueezeVerdict,
 };

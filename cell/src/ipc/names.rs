@@ -1,7 +1,7 @@
 //! Naming of a cell's iceoryx2 services and nodes.
 //!
 //! - [`IpcConfig`]: which cell and arm a process belongs to; validated names.
-//! - [`Topic`]: the five pub-sub topics; [`IpcConfig::service_name`] gives
+//! - [`Topic`]: the six pub-sub topics; [`IpcConfig::service_name`] gives
 //!   `sortcell/<cell>/<arm>/<topic>` and [`IpcConfig::ready_name`] its event service
 //!   `sortcell/<cell>/<arm>/<topic>/ready`.
 //! - [`NodeKind`]: the three processes (driver, estimator, orchestrator), their node names and
@@ -52,16 +52,20 @@ pub enum Topic {
     Results,
     /// [`Heartbeat`](super::Heartbeat), every process → orchestrator; latest wins (overflow).
     Heartbeat,
+    /// [`SqueezeVerdict`](super::SqueezeVerdict), orchestrator → driver during a squeeze;
+    /// lossless.
+    Verdicts,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 5] = [
+    pub const ALL: [Topic; 6] = [
         Topic::GripperSamples,
         Topic::Estimates,
         Topic::Commands,
         Topic::Results,
         Topic::Heartbeat,
+        Topic::Verdicts,
     ];
 
     /// The last segment of the service name.
@@ -72,6 +76,7 @@ impl Topic {
             Topic::Commands => "commands",
             Topic::Results => "results",
             Topic::Heartbeat => "heartbeat",
+            Topic::Verdicts => "verdicts",
         }
     }
 }

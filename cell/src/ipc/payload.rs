@@ -1,11 +1,13 @@
 //! The payload types every process of a cell exchanges, defined once, with their wire layout.
 //!
 //! - [`GripperSample`] (`gripper_samples`): one squeeze as `begin`, samples, `end` (or `abort`).
-//! - [`EstimateMsg`] (`estimates`): running and final material estimates.
+//! - [`EstimateMsg`] (`estimates`): running, provisional and final material estimates.
+//! - [`SqueezeVerdict`] (`verdicts`): the early decision's answer to a provisional estimate.
 //! - [`SkillCommand`] (`commands`) / [`SkillResult`] (`results`): orchestrator ↔ driver.
 //! - [`Heartbeat`] (`heartbeat`): liveness of each process.
 //! - [`Message`]: ties each type to its [`Topic`]; small wire enums ([`SampleKind`],
-//!   [`EstimateStatus`], [`CommandKind`], [`ResultStatus`]) decode the `u32` code fields.
+//!   [`EstimateKind`], [`EstimateStatus`], [`CommandKind`], [`ResultStatus`]) decode the `u32`
+//!   code fields.
 //!
 //! # Wire rules (for C++/Python iceoryx2 clients)
 //! All types are `#[repr(C)]`, 8-byte aligned, little-endian on this host, no pointers. Offsets
@@ -34,6 +36,7 @@ use std::fmt::Debug;
 use iceoryx2::prelude::ZeroCopySend;
 use iceoryx2_bb_container::string::{StaticString, String as _};
 use robots::device::{Device, RawSample};
+use skills::estimate::HcErrors;
 use skills::policy::{Feature, FeatureSource};
 
 use super::names::{NodeKind, Topic};
@@ -134,6 +137,20 @@ wire_enum!(
         End = 2,
         /// The squeeze was cut short (fault); discard what was streamed.
         Abort = 3,
+    }
+);
+
+wire_enum!(
+    /// `EstimateMsg::kind`.
+    EstimateKind {
+        /// During the squeeze: the maximum strain, force and linear modulus so far.
+        Running = 0,
+        /// After `end`: every feature, or the reason the squeeze was rejected.
+        Final = 1,
+        /// During the compression, on the early decision's schedule: the estimate of the samples
+        /// so far as if the squeeze ended there, with the Hunt-Crossley fit's standard errors
+        /// (all NaN when none could be formed yet); answered by a [`SqueezeVerdict`].
+        Provisional = 2,
     }
 );
 
@@ -314,7 +331,7 @@ impl GripperSample {
 /// Strains (fraction) at which `EstimateMsg::moduli_pa` are given: 0, 5, 40, 70 %.
 pub const MODULI_STRAINS: [f64; 4] = [0.0, 0.05, 0.40, 0.70];
 
-/// A material estimate of one squeeze (topic `estimates`). Size 320, align 8.
+/// A material estimate of one squeeze (topic `estimates`). Size 352, align 8.
 ///
 /// Every `f64` is NaN when absent (not computed, or not computable, e.g. no viscoelastic fit
 /// for the rate-less RG6). SI units (Pa, Pa s, J, N) except the jaw-gap quantities in mm.
@@ -323,9 +340,9 @@ pub const MODULI_STRAINS: [f64; 4] = [0.0, 0.05, 0.40, 0.70];
 /// |---|---|---|---|
 /// | 0 | 8 | `object_id: u64` | |
 /// | 8 | 4 | `attempt: u32` | |
-/// | 12 | 4 | `is_final: u32` | 0 running (during the squeeze), 1 final (after `end`) |
+/// | 12 | 4 | `kind: u32` | [`EstimateKind`]: 0 running, 1 final (after `end`), 2 provisional |
 /// | 16 | 4 | `status: u32` | [`EstimateStatus`]: 0 ok, 1 rejected |
-/// | 20 | 4 | `samples: u32` | samples used so far |
+/// | 20 | 4 | `samples: u32` | stream messages received so far (final: samples used) |
 /// | 24 | 4 | `run_id: u32` | the run's identity |
 /// | 28 | 4 | `_pad: u32` | 0 |
 /// | 32 | 8 | `contact_width_mm: f64` | jaw gap at detected contact |
@@ -343,14 +360,18 @@ pub const MODULI_STRAINS: [f64; 4] = [0.0, 0.05, 0.40, 0.70];
 /// | 152 | 8 | `hc_n: f64` | Hunt-Crossley exponent |
 /// | 160 | 8 | `hc_r2: f64` | |
 /// | 168 | 8 | `hysteresis_energy_j: f64` | loop area |
-/// | 176 | 144 | `reason: StaticString<128>` | why rejected (empty when ok) |
+/// | 176 | 8 | `hc_k_se_pa: f64` | provisional: standard error of `hc_k_pa` |
+/// | 184 | 8 | `hc_eta_se_pa_s: f64` | provisional: standard error of `hc_eta_pa_s` |
+/// | 192 | 8 | `hc_n_se: f64` | provisional: standard error of `hc_n` |
+/// | 200 | 8 | `time_s: f64` | provisional: device time of the last sample it holds |
+/// | 208 | 144 | `reason: StaticString<128>` | why rejected (empty when ok) |
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("sortcell::v2::EstimateMsg")]
+#[type_name("sortcell::v3::EstimateMsg")]
 #[repr(C)]
 pub struct EstimateMsg {
     pub object_id: u64,
     pub attempt: u32,
-    pub is_final: u32,
+    pub kind: u32,
     pub status: u32,
     pub samples: u32,
     pub run_id: u32,
@@ -370,18 +391,22 @@ pub struct EstimateMsg {
     pub hc_n: f64,
     pub hc_r2: f64,
     pub hysteresis_energy_j: f64,
+    pub hc_k_se_pa: f64,
+    pub hc_eta_se_pa_s: f64,
+    pub hc_n_se: f64,
+    pub time_s: f64,
     pub reason: StaticString<128>,
 }
 
 message!(EstimateMsg, Topic::Estimates);
 
 impl EstimateMsg {
-    /// An `ok` estimate with every quantity absent (NaN), no samples, no reason.
-    pub fn absent(object_id: u64, attempt: u32, is_final: bool) -> Self {
+    /// An `ok` estimate of `kind` with every quantity absent (NaN), no samples, no reason.
+    pub fn absent(object_id: u64, attempt: u32, kind: EstimateKind) -> Self {
         EstimateMsg {
             object_id,
             attempt,
-            is_final: u32::from(is_final),
+            kind: kind.code(),
             status: EstimateStatus::Ok.code(),
             samples: 0,
             run_id: 0,
@@ -401,6 +426,10 @@ impl EstimateMsg {
             hc_n: f64::NAN,
             hc_r2: f64::NAN,
             hysteresis_energy_j: f64::NAN,
+            hc_k_se_pa: f64::NAN,
+            hc_eta_se_pa_s: f64::NAN,
+            hc_n_se: f64::NAN,
+            time_s: f64::NAN,
             reason: StaticString::new(),
         }
     }
@@ -411,13 +440,29 @@ impl EstimateMsg {
             status: EstimateStatus::Rejected.code(),
             samples,
             reason: ascii_lossy(reason),
-            ..Self::absent(object_id, attempt, true)
+            ..Self::absent(object_id, attempt, EstimateKind::Final)
         }
+    }
+
+    /// The decoded kind; `None` for an unknown code.
+    pub fn kind(&self) -> Option<EstimateKind> {
+        EstimateKind::from_code(self.kind)
     }
 
     /// True for the final estimate of a squeeze.
     pub fn is_final(&self) -> bool {
-        self.is_final != 0
+        self.kind() == Some(EstimateKind::Final)
+    }
+
+    /// The Hunt-Crossley fit's standard errors a provisional estimate carries (`None` without
+    /// `K`'s and `n`'s; `eta`'s is `None` when absent).
+    pub fn hc_errors(&self) -> Option<HcErrors> {
+        let (k_pa, n) = (present(self.hc_k_se_pa)?, present(self.hc_n_se)?);
+        Some(HcErrors {
+            k_pa,
+            eta_pa_s: present(self.hc_eta_se_pa_s),
+            n,
+        })
     }
 
     /// The decoded status; `None` for an unknown code.
@@ -637,6 +682,47 @@ impl Heartbeat {
     }
 }
 
+/// The early decision's answer to one provisional estimate, orchestrator → device node (topic
+/// `verdicts`). Size 24, align 8.
+///
+/// | offset | size | field | |
+/// |---|---|---|---|
+/// | 0 | 8 | `object_id: u64` | the squeeze's object |
+/// | 8 | 4 | `attempt: u32` | the squeeze's attempt |
+/// | 12 | 4 | `samples: u32` | the provisional estimate answered: after this many stream messages |
+/// | 16 | 4 | `release: u32` | 1: the class is certain, release now; 0: squeeze on |
+/// | 20 | 4 | `run_id: u32` | the run's identity |
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ZeroCopySend)]
+#[type_name("sortcell::v1::SqueezeVerdict")]
+#[repr(C)]
+pub struct SqueezeVerdict {
+    pub object_id: u64,
+    pub attempt: u32,
+    pub samples: u32,
+    pub release: u32,
+    pub run_id: u32,
+}
+
+message!(SqueezeVerdict, Topic::Verdicts);
+
+impl SqueezeVerdict {
+    /// The answer to the provisional estimate `provisional`: release, or squeeze on.
+    pub fn answering(provisional: &EstimateMsg, release: bool) -> Self {
+        SqueezeVerdict {
+            object_id: provisional.object_id,
+            attempt: provisional.attempt,
+            samples: provisional.samples,
+            release: u32::from(release),
+            run_id: 0,
+        }
+    }
+
+    /// Whether the squeeze is to release now.
+    pub fn releases(&self) -> bool {
+        self.release != 0
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
@@ -700,16 +786,35 @@ mod tests {
     }
 
     #[test]
+    fn verdict_layout() {
+        assert_eq!(
+            (size_of::<SqueezeVerdict>(), align_of::<SqueezeVerdict>()),
+            (24, 8)
+        );
+        let p = EstimateMsg::absent(7, 2, EstimateKind::Provisional);
+        let v = SqueezeVerdict::answering(&p, true);
+        assert!(v.releases() && v.object_id == 7 && v.attempt == 2);
+        let table = [
+            field!(v, SqueezeVerdict, object_id),
+            field!(v, SqueezeVerdict, attempt),
+            field!(v, SqueezeVerdict, samples),
+            field!(v, SqueezeVerdict, release),
+            field!(v, SqueezeVerdict, run_id),
+        ];
+        assert_eq!(table, [(0, 8), (8, 4), (12, 4), (16, 4), (20, 4)]);
+    }
+
+    #[test]
     fn estimate_layout() {
         assert_eq!(
             (size_of::<EstimateMsg>(), align_of::<EstimateMsg>()),
-            (320, 8)
+            (352, 8)
         );
-        let v = EstimateMsg::absent(1, 0, false);
+        let v = EstimateMsg::absent(1, 0, EstimateKind::Running);
         let table = [
             field!(v, EstimateMsg, object_id),
             field!(v, EstimateMsg, attempt),
-            field!(v, EstimateMsg, is_final),
+            field!(v, EstimateMsg, kind),
             field!(v, EstimateMsg, status),
             field!(v, EstimateMsg, samples),
             field!(v, EstimateMsg, run_id),
@@ -729,6 +834,10 @@ mod tests {
             field!(v, EstimateMsg, hc_n),
             field!(v, EstimateMsg, hc_r2),
             field!(v, EstimateMsg, hysteresis_energy_j),
+            field!(v, EstimateMsg, hc_k_se_pa),
+            field!(v, EstimateMsg, hc_eta_se_pa_s),
+            field!(v, EstimateMsg, hc_n_se),
+            field!(v, EstimateMsg, time_s),
             field!(v, EstimateMsg, reason),
         ];
         let doc = [
@@ -754,7 +863,11 @@ mod tests {
             (152, 8),
             (160, 8),
             (168, 8),
-            (176, 144),
+            (176, 8),
+            (184, 8),
+            (192, 8),
+            (200, 8),
+            (208, 144),
         ];
         assert_eq!(table, doc);
     }
@@ -859,6 +972,9 @@ mod tests {
         for k in EstimateStatus::ALL {
             assert_eq!(EstimateStatus::from_code(k.code()), Some(*k));
         }
+        for k in EstimateKind::ALL {
+            assert_eq!(EstimateKind::from_code(k.code()), Some(*k));
+        }
         assert_eq!(SampleKind::from_code(4), None);
         assert_eq!(CommandKind::from_code(CommandKind::ALL.len() as u32), None);
         assert_eq!(CommandKind::Shutdown.code(), 4);
@@ -870,8 +986,11 @@ mod tests {
 
     #[test]
     fn constructors_mark_absent_values_with_nan() {
-        let e = EstimateMsg::absent(3, 1, true);
+        let e = EstimateMsg::absent(3, 1, EstimateKind::Final);
         assert!(e.is_final());
+        assert_eq!(e.hc_errors(), None);
+        let p = EstimateMsg::absent(3, 1, EstimateKind::Provisional);
+        assert!(!p.is_final() && p.time_s.is_nan());
         assert_eq!(e.status(), Some(EstimateStatus::Ok));
         assert!(present(e.hc_k_pa).is_none() && e.moduli_pa.iter().all(|m| m.is_nan()));
         assert_eq!(e.reason_str(), "");

@@ -9,6 +9,12 @@
 //! estimates and samples (a WaitSet, bounded by the deadline and a supervision tick), feeds the
 //! machine and watches the children.
 //!
+//! When the cell decides early ([`IpcCell::with_verdicts`]), it answers each provisional
+//! estimate of the squeeze in flight with a [`SqueezeVerdict`]: release once the policy is
+//! certain of a class at its `decision.sigmas` ([`skills::classify::certain_class`]), squeeze on
+//! otherwise. The certain class goes into the object's record (`early`); the class recorded is
+//! still the policy's answer on the final estimate.
+//!
 //! A squeeze completes when both the driver's result (with the device time the squeeze took)
 //! and the estimator's final estimate have arrived, in either order, so timings do not depend on
 //! which process was faster: a run is deterministic for a seed.
@@ -25,12 +31,12 @@ use skills::policy::{Policy, PolicyErrors};
 use crate::config::SqueezeParams;
 use crate::fault::CommandLink;
 use crate::ipc::{
-    wait_any, CommandKind, EstimateMsg, EstimateStatus, GripperSample, Heartbeat, IpcError,
-    NodeKind, Receiver, ResultStatus, Sender, SkillCommand, SkillResult,
+    wait_any, CommandKind, EstimateKind, EstimateMsg, EstimateStatus, GripperSample, Heartbeat,
+    IpcError, NodeKind, Receiver, ResultStatus, Sender, SkillCommand, SkillResult, SqueezeVerdict,
 };
 use crate::orchestrator::{
-    Arrival, CellContext, Classification, Estimate, Event, Journal, Orchestrator, Outcome, Phase,
-    PolicyWatcher,
+    Arrival, CellContext, Classification, EarlyDecided, Estimate, Event, Journal, Orchestrator,
+    Outcome, Phase, PolicyWatcher,
 };
 use crate::progress::Tally;
 
@@ -101,6 +107,10 @@ pub struct IpcCell {
     send_error: Option<String>,
     record_error: Option<String>,
     tally: Tally,
+    /// Where the early decision's verdicts go (the cell decides early).
+    verdicts: Option<Sender<SqueezeVerdict>>,
+    /// The early decision of the object in the cell.
+    early: Option<EarlyDecided>,
 }
 
 impl std::fmt::Debug for IpcCell {
@@ -144,6 +154,53 @@ impl IpcCell {
             send_error: None,
             record_error: None,
             tally: Tally::default(),
+            verdicts: None,
+            early: None,
+        }
+    }
+
+    /// Decides early: answers the estimator's provisional estimates on `verdicts`.
+    pub fn with_verdicts(mut self, verdicts: Sender<SqueezeVerdict>) -> IpcCell {
+        self.verdicts = Some(verdicts);
+        self
+    }
+
+    /// Answers a provisional estimate of the squeeze in flight (unless it already released).
+    fn on_provisional(&mut self, msg: &EstimateMsg) {
+        let Some(verdicts) = self.verdicts.as_ref() else {
+            return;
+        };
+        let Some(flight) = self.in_flight else {
+            return;
+        };
+        let current = flight.kind == CommandKind::Squeeze
+            && (msg.object_id, msg.attempt) == (flight.object_id, flight.attempt);
+        let released = self
+            .early
+            .as_ref()
+            .is_some_and(|e| e.attempt == msg.attempt);
+        if !current || released {
+            return;
+        }
+        let policy = self.policy.policy();
+        let certain = policy.decision().and_then(|d| {
+            skills::classify::certain_class(policy, msg, msg.hc_errors().as_ref(), d.sigmas)
+        });
+        if let Err(e) = verdicts.send(SqueezeVerdict::answering(msg, certain.is_some())) {
+            tracing::error!(error = %e, "sending a verdict to the device node");
+            return;
+        }
+        if let Some(r) = self.recording.as_mut() {
+            r.provisional(msg, certain.as_ref().map(|c| c.class.as_str()));
+        }
+        if let Some(c) = certain {
+            tracing::debug!(object = msg.object_id, class = %c.class, at_s = msg.time_s, "certain early");
+            self.early = Some(EarlyDecided {
+                class: c.class,
+                attempt: msg.attempt,
+                at_s: msg.time_s,
+                samples: msg.samples,
+            });
         }
     }
 
@@ -279,6 +336,7 @@ impl IpcCell {
                     [f64::INFINITY, f64::INFINITY]
                 };
                 self.in_cell = Some(result.object_id);
+                self.early = None;
                 let truth = self.truth.get(result.object_id);
                 Event::ObjectArrived(Arrival {
                     object_id: result.object_id,
@@ -315,6 +373,10 @@ impl IpcCell {
     fn on_estimate(&mut self, msg: &EstimateMsg) -> Option<Event> {
         if let Some(r) = self.recording.as_mut() {
             r.estimate(msg);
+        }
+        if msg.kind() == Some(EstimateKind::Provisional) {
+            self.on_provisional(msg);
+            return None;
         }
         let flight = self.in_flight?;
         let matches = flight.kind == CommandKind::Squeeze
@@ -422,6 +484,18 @@ impl CellContext for IpcCell {
 
     fn record(&mut self, outcome: &Outcome) -> Result<(), String> {
         self.in_cell = None;
+        // The machine does not see the early decision; the record carries it.
+        let with_early;
+        let outcome = match self.early.take() {
+            Some(early) => {
+                with_early = Outcome {
+                    early: Some(early),
+                    ..outcome.clone()
+                };
+                &with_early
+            }
+            None => outcome,
+        };
         if let Err(e) = self.journal.append(outcome) {
             let e = e.to_string();
             self.record_error = Some(e.clone());

@@ -9,32 +9,42 @@
 //! `--real-time`), or, with a `drivers:` section, the wire drivers of the real devices (or of
 //! their twins), behind the same traits.
 //!
+//! When the cell decides early, the squeeze listens on `verdicts` for the orchestrator's answer
+//! to each provisional estimate the estimator formed ([`EarlyStop`]): a release ends the
+//! compression there. On the simulator paced as fast as the machine allows, simulated time does
+//! not run while the answer travels, so the node waits for each answer the schedule makes due
+//! ([`ProvisionalSchedule`], counted in the messages it published) and a run stays deterministic
+//! for a seed; with real devices (or `--real-time`) it never waits: an answer acts on the next
+//! sample after it arrives, as it would on hardware. A squeeze that lasts `squeeze.budget_s`
+//! releases too.
+//!
 //! A scenario's faults are decorators of the devices and of the stream, set up here per command
 //! from the fault plan ([`crate::fault`]); the commands carry none. On start the node reads the
 //! journal, so that its conveyor never delivers an object the line already recorded (a restarted
 //! node, or a run resuming its journal).
 
+use std::cell::Cell;
 use std::collections::BTreeSet;
 use std::time::Duration;
 
 use robots::device::{
-    Device, DeviceError, MotionLimits, ObjectInfo, ObjectSource, RawSample, SqueezeReport,
+    Device, DeviceError, MotionLimits, ObjectInfo, ObjectSource, RawSample, SqueezeControl,
+    SqueezeReport,
 };
 use robots::sim::stream::ObjectStream;
 use robots::sim::APPROACH_MM;
-use skills::decide::EarlyDecision;
+use skills::decide::ProvisionalSchedule;
 use skills::pick::{self, PickPlan};
 use skills::place::{self, PlacePlan};
-use skills::policy::Policy;
-use skills::squeeze::{self, NoWatch, SampleSink, SqueezePlan, SqueezeStart, SqueezeWatch};
+use skills::squeeze::{self, SampleSink, SqueezePlan, SqueezeStart, SqueezeWatch};
 use skills::SkillError;
 
 use crate::config::CellConfig;
 use crate::devices::{self, Devices, SimInputs};
 use crate::fault::{Fault, FaultPlan, FaultyConveyor, FaultyGripper, FaultyStream};
 use crate::ipc::{
-    CommandKind, GripperSample, Heartbeat, IpcConfig, NodeKind, Receiver, ResultStatus, Sender,
-    SkillCommand, SkillResult,
+    CommandKind, GripperSample, Heartbeat, IpcConfig, IpcError, NodeKind, Receiver, ResultStatus,
+    Sender, SkillCommand, SkillResult, SqueezeVerdict,
 };
 
 use super::parent_alive;
@@ -84,13 +94,112 @@ pub fn build_devices(setup: &DriverSetup) -> anyhow::Result<Devices> {
     )
 }
 
+/// How long the device node waits for the orchestrator's answer to a provisional estimate on
+/// the unpaced simulator before it squeezes on without waiting (the estimator or the
+/// orchestrator is gone or stalled; the supervisor deals with that).
+const VERDICT_WAIT: Duration = Duration::from_secs(2);
+
 /// Publishes a squeeze's stream on `gripper_samples`.
 struct Publisher<'a> {
     samples: &'a Sender<GripperSample>,
     object_id: u64,
     attempt: u32,
     device: Device,
-    sent: u32,
+    /// Samples published (after the stream's faults: what the estimator counts).
+    sent: &'a Cell<u32>,
+}
+
+/// Ends a squeeze's compression early: on the orchestrator's verdict, or at the time budget
+/// (module doc).
+struct EarlyStop<'a> {
+    /// The verdicts, when the cell decides early.
+    verdicts: Option<&'a Receiver<SqueezeVerdict>>,
+    object_id: u64,
+    attempt: u32,
+    sent: &'a Cell<u32>,
+    schedule: ProvisionalSchedule,
+    /// Messages already run through the schedule.
+    scheduled: u32,
+    /// Wait for each due verdict (the unpaced simulator).
+    lockstep: bool,
+    budget_s: Option<f64>,
+    start_s: Option<f64>,
+    released: bool,
+    /// A verdict could not be received (why): the squeeze goes on to its budget.
+    error: Option<IpcError>,
+}
+
+impl EarlyStop<'_> {
+    /// Takes every verdict that has arrived; with `wait_for`, waits for that one's first.
+    fn take_verdicts(&mut self, mut wait_for: Option<u32>) -> Result<(), IpcError> {
+        let Some(verdicts) = self.verdicts else {
+            return Ok(());
+        };
+        loop {
+            let verdict = match wait_for {
+                Some(_) => verdicts.recv_timeout(VERDICT_WAIT)?,
+                None => verdicts.try_recv()?,
+            };
+            let Some(v) = verdict else {
+                if let Some(samples) = wait_for {
+                    tracing::warn!(
+                        object = self.object_id,
+                        samples,
+                        "no verdict within {VERDICT_WAIT:?}: squeezing on without waiting"
+                    );
+                    self.lockstep = false;
+                }
+                return Ok(());
+            };
+            if (v.object_id, v.attempt) != (self.object_id, self.attempt) {
+                continue;
+            }
+            self.released |= v.releases();
+            if self.released || wait_for.is_some_and(|s| v.samples >= s) {
+                wait_for = None;
+            }
+        }
+    }
+
+    /// Takes the verdicts, logging (once) a receiver that fails.
+    fn poll(&mut self, wait_for: Option<u32>) {
+        if self.error.is_some() {
+            return;
+        }
+        if let Err(e) = self.take_verdicts(wait_for) {
+            tracing::error!(error = %e, "receiving verdicts: squeezing on to the budget");
+            self.error = Some(e);
+        }
+    }
+}
+
+impl SqueezeWatch for EarlyStop<'_> {
+    fn begin(&mut self, _start: &SqueezeStart) {
+        // Verdicts that came after earlier squeezes ended.
+        self.poll(None);
+    }
+
+    fn sample(&mut self, sample: &RawSample) -> SqueezeControl {
+        let start_s = *self.start_s.get_or_insert(sample.time_s);
+        if self.budget_s.is_some_and(|b| sample.time_s - start_s >= b) {
+            return SqueezeControl::Release;
+        }
+        if self.verdicts.is_some() {
+            let mut due = None;
+            while self.scheduled < self.sent.get() {
+                self.scheduled += 1;
+                if self.schedule.due(self.scheduled as usize) {
+                    due = Some(self.scheduled);
+                }
+            }
+            self.poll(due.filter(|_| self.lockstep && !self.released));
+        }
+        if self.released {
+            SqueezeControl::Release
+        } else {
+            SqueezeControl::Continue
+        }
+    }
 }
 
 impl SampleSink for Publisher<'_> {
@@ -117,7 +226,7 @@ impl SampleSink for Publisher<'_> {
     fn sample(&mut self, sample: RawSample) -> Result<(), String> {
         let msg = GripperSample::sample(self.object_id, self.attempt, self.device, sample);
         self.samples.send(msg).map_err(|e| e.to_string())?;
-        self.sent += 1;
+        self.sent.set(self.sent.get() + 1);
         Ok(())
     }
 
@@ -205,7 +314,12 @@ impl Node<'_> {
     }
 
     /// Streams one squeeze; its result carries the samples sent.
-    fn squeeze(&mut self, command: &SkillCommand, samples: &Sender<GripperSample>) -> SkillResult {
+    fn squeeze(
+        &mut self,
+        command: &SkillCommand,
+        samples: &Sender<GripperSample>,
+        verdicts: &Receiver<SqueezeVerdict>,
+    ) -> SkillResult {
         let object = match self.current(command) {
             Ok(o) => o,
             Err(e) => return SkillResult::failed(command, &e),
@@ -218,19 +332,23 @@ impl Node<'_> {
             force_limit_n: command.force_limit_n,
             start_margin_mm: APPROACH_MM,
         };
-        // The early decision reads the policy file as it is now (the supervisor re-reads it
-        // per object too); a policy that cannot be read decides nothing early.
-        let policy = params
-            .early_decision
-            .then(|| read_policy(&self.setup.config.policy))
-            .flatten();
-        let mut decision = policy.as_ref().and_then(EarlyDecision::new);
-        let watch: &mut dyn SqueezeWatch = match decision.as_mut() {
-            Some(d) => d,
-            None => &mut NoWatch,
-        };
         let lift = params.lift_while_squeezing && !self.lifted;
         let (id, attempt) = (command.object_id, command.attempt);
+        let sent = Cell::new(0);
+        let mut watch = EarlyStop {
+            verdicts: params.early_decision.then_some(verdicts),
+            object_id: id,
+            attempt,
+            sent: &sent,
+            schedule: ProvisionalSchedule::default(),
+            scheduled: 0,
+            lockstep: self.setup.config.drivers.is_none() && !self.setup.real_time,
+            budget_s: params.budget_s,
+            start_s: None,
+            released: false,
+            error: None,
+        };
+        let watch: &mut dyn SqueezeWatch = &mut watch;
         let faults = self.setup.faults.of_squeeze(id, attempt);
         // The node this one replaces already died (or hung and was killed) of this object's
         // process fault.
@@ -251,7 +369,7 @@ impl Node<'_> {
             object_id: id,
             attempt,
             device,
-            sent: 0,
+            sent: &sent,
         };
         let seed = self.setup.seed ^ id.rotate_left(17) ^ u64::from(attempt);
         let mut stream = FaultyStream::new(&mut publisher, faults, device, seed);
@@ -269,7 +387,7 @@ impl Node<'_> {
                 .map(|report| report.duration_s)
         };
         self.lifted |= lift && result.is_ok();
-        let sent = publisher.sent;
+        let sent = sent.get();
         match result {
             Ok(duration_s) => {
                 let mut r = ok_after(command, duration_s);
@@ -310,16 +428,6 @@ impl Node<'_> {
     }
 }
 
-/// The policy at `path`, or `None` (logged) when it cannot be read or is invalid.
-fn read_policy(path: &str) -> Option<Policy> {
-    let text = crate::files::read(path)
-        .map_err(|e| tracing::warn!(path, error = %e, "reading the policy for the early decision"))
-        .ok()?;
-    Policy::from_yaml_str(&text)
-        .map_err(|e| tracing::warn!(path, error = %e, "the policy for the early decision"))
-        .ok()
-}
-
 fn ok_after(command: &SkillCommand, duration_s: f64) -> SkillResult {
     let mut r = SkillResult::for_command(command, ResultStatus::Ok);
     r.duration_s = duration_s;
@@ -349,6 +457,7 @@ pub fn run(setup: DriverSetup) -> anyhow::Result<()> {
     let commands = Receiver::<SkillCommand>::open(&iox, ipc)?;
     let results = Sender::<SkillResult>::open(&iox, ipc)?;
     let samples = Sender::<GripperSample>::open(&iox, ipc)?;
+    let verdicts = Receiver::<SqueezeVerdict>::open(&iox, ipc)?;
     let heartbeat = Sender::<Heartbeat>::open(&iox, ipc)?;
     let mut beat = 0u64;
     heartbeat.send(Heartbeat::new(
@@ -394,7 +503,7 @@ pub fn run(setup: DriverSetup) -> anyhow::Result<()> {
                 let outcome = node.grasp(&command);
                 timed(&command, outcome)
             }
-            CommandKind::Squeeze => node.squeeze(&command, &samples),
+            CommandKind::Squeeze => node.squeeze(&command, &samples, &verdicts),
             CommandKind::Place => {
                 let outcome = node.place(&command);
                 timed(&command, outcome)

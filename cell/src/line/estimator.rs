@@ -3,7 +3,10 @@
 //! Each squeeze arrives on `gripper_samples` as begin (device, thickness, contact area), samples,
 //! end. The estimator feeds the stream into a [`skills::squeeze::EstimatorSink`] (the same sink an
 //! in-process squeeze uses, so both give the same numbers), publishes a running estimate every
-//! [`RUNNING_EVERY`] samples and the final estimate at the end. A bad stream (NaN, repeated or
+//! [`RUNNING_EVERY`] samples and the final estimate at the end. When the cell decides early
+//! (`--provisional`), it also publishes a provisional estimate with its standard errors on the
+//! early decision's schedule ([`skills::decide::ProvisionalSchedule`], counted in the stream's
+//! messages like the device node counts them): the orchestrator answers each with a verdict. A bad stream (NaN, repeated or
 //! backwards time, too few samples, no contact) gives a final message with status `rejected`
 //! and the reason, never a made-up estimate. While idle it blocks on the samples event; while a
 //! squeeze streams it polls (a blocking wake-up costs ~100 us on this VM, a poll ~1 us).
@@ -11,13 +14,15 @@
 
 use std::time::Duration;
 
-use skills::estimate::MaterialEstimate;
+use skills::decide::{provisional, ProvisionalSchedule};
+use skills::estimate::{MaterialEstimate, Provisional};
 use skills::squeeze::{EstimatorSink, SampleSink, SqueezeStart};
 
 use crate::fault::EstimatorFault;
 use crate::ipc::payload::MODULI_STRAINS;
 use crate::ipc::{
-    EstimateMsg, GripperSample, Heartbeat, IpcConfig, NodeKind, Receiver, SampleKind, Sender,
+    EstimateKind, EstimateMsg, GripperSample, Heartbeat, IpcConfig, NodeKind, Receiver, SampleKind,
+    Sender,
 };
 
 use super::parent_alive;
@@ -32,16 +37,17 @@ struct Squeeze {
     attempt: u32,
     samples: u64,
     sink: EstimatorSink,
+    schedule: ProvisionalSchedule,
 }
 
-/// The estimator message of a finished estimate.
+/// The estimator message of an estimate (final, or provisional).
 pub fn estimate_msg(
     object_id: u64,
     attempt: u32,
-    is_final: bool,
+    kind: EstimateKind,
     e: &MaterialEstimate,
 ) -> EstimateMsg {
-    let mut msg = EstimateMsg::absent(object_id, attempt, is_final);
+    let mut msg = EstimateMsg::absent(object_id, attempt, kind);
     msg.samples = u32::try_from(e.samples).unwrap_or(u32::MAX);
     msg.contact_width_mm = e.contact_width_mm;
     msg.l0_mm = e.l0_mm;
@@ -72,6 +78,30 @@ pub fn estimate_msg(
     msg
 }
 
+/// The provisional message after `samples` stream messages whose last sample is at `time_s`:
+/// the estimate with its standard errors, or every quantity absent when none could be formed.
+pub fn provisional_msg(
+    object_id: u64,
+    attempt: u32,
+    samples: u64,
+    time_s: f64,
+    provisional: Option<&Provisional>,
+) -> EstimateMsg {
+    let kind = EstimateKind::Provisional;
+    let mut msg = match provisional {
+        Some(p) => estimate_msg(object_id, attempt, kind, &p.estimate),
+        None => EstimateMsg::absent(object_id, attempt, kind),
+    };
+    if let Some(errors) = provisional.and_then(|p| p.errors.as_ref()) {
+        msg.hc_k_se_pa = errors.k_pa;
+        msg.hc_eta_se_pa_s = errors.eta_pa_s.unwrap_or(f64::NAN);
+        msg.hc_n_se = errors.n;
+    }
+    msg.samples = u32::try_from(samples).unwrap_or(u32::MAX);
+    msg.time_s = time_s;
+    msg
+}
+
 /// The final estimate of a squeeze's stream once its end (`aborted`: its abort) arrived, or why
 /// there is none. Replay ends recorded squeezes here too, so both give the same estimate and
 /// the same reasons.
@@ -95,8 +125,13 @@ fn start_of(begin: &GripperSample) -> Option<SqueezeStart> {
     })
 }
 
-/// Runs the estimator until the supervisor is gone.
-pub fn run(ipc: &IpcConfig, fault: &EstimatorFault) -> anyhow::Result<()> {
+/// Runs the estimator until the supervisor is gone; `provisional`: publish the early decision's
+/// provisional estimates.
+pub fn run(
+    ipc: &IpcConfig,
+    fault: &EstimatorFault,
+    provisional_wanted: bool,
+) -> anyhow::Result<()> {
     let node = crate::ipc::open_node(ipc, NodeKind::Estimator.name())?;
     let samples = Receiver::<GripperSample>::open(&node, ipc)?;
     let estimates = Sender::<EstimateMsg>::open(&node, ipc)?;
@@ -139,6 +174,7 @@ pub fn run(ipc: &IpcConfig, fault: &EstimatorFault) -> anyhow::Result<()> {
                     attempt,
                     samples: 0,
                     sink,
+                    schedule: ProvisionalSchedule::default(),
                 });
             }
             Some(SampleKind::Sample) => {
@@ -151,10 +187,20 @@ pub fn run(ipc: &IpcConfig, fault: &EstimatorFault) -> anyhow::Result<()> {
                 squeeze.samples += 1;
                 fault.on_sample(id, attempt, squeeze.samples);
                 let _ = squeeze.sink.sample(sample.raw());
+                let count = usize::try_from(squeeze.samples).unwrap_or(usize::MAX);
+                if provisional_wanted && squeeze.schedule.due(count) {
+                    let p = match squeeze.sink.failed() {
+                        None => squeeze.sink.estimator().and_then(provisional),
+                        Some(_) => None,
+                    };
+                    let msg =
+                        provisional_msg(id, attempt, squeeze.samples, sample.time_s, p.as_ref());
+                    estimates.send(msg)?;
+                }
                 if squeeze.samples % RUNNING_EVERY == 0 && squeeze.sink.failed().is_none() {
                     if let Some(estimator) = squeeze.sink.estimator() {
                         let running = estimator.running();
-                        let mut msg = EstimateMsg::absent(id, attempt, false);
+                        let mut msg = EstimateMsg::absent(id, attempt, EstimateKind::Running);
                         msg.samples = u32::try_from(squeeze.samples).unwrap_or(u32::MAX);
                         msg.max_strain = running.max_strain.unwrap_or(f64::NAN);
                         msg.max_force_n = running.max_force_n.unwrap_or(f64::NAN);
@@ -172,7 +218,7 @@ pub fn run(ipc: &IpcConfig, fault: &EstimatorFault) -> anyhow::Result<()> {
                 }
                 let count = u32::try_from(squeeze.samples).unwrap_or(u32::MAX);
                 let msg = match finish_stream(squeeze.sink, kind == SampleKind::Abort) {
-                    Ok(estimate) => estimate_msg(id, attempt, true, &estimate),
+                    Ok(estimate) => estimate_msg(id, attempt, EstimateKind::Final, &estimate),
                     Err(reason) => EstimateMsg::rejected(id, attempt, count, &reason),
                 };
                 estimates.send(msg)?;
@@ -211,7 +257,7 @@ mod tests {
             let mut opts = EstimateOptions::new(device);
             opts.thickness_mm = Some(material.thickness_mm);
             let cli = estimate(&samples, &opts).unwrap();
-            let msg = estimate_msg(4, 1, true, &cli);
+            let msg = estimate_msg(4, 1, EstimateKind::Final, &cli);
             let line = estimate_from_msg(&msg);
             let json = serde_json::to_string(&line.sanitized()).unwrap();
             let journal: Estimate = serde_json::from_str(&json).unwrap();

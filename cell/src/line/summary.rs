@@ -246,6 +246,7 @@ mod tests {
             squeeze_attempts: 1,
             place_attempts: 1,
             estimate: Some(Estimate::default()),
+            early: None,
             timings: PhaseTimings {
                 approach_s: 1.0,
                 grasp_s: 1.0,

@@ -454,6 +454,7 @@ mod tests {
                 max_force_n: Some(55.0),
                 ..Estimate::default()
             }),
+            early: None,
             timings: PhaseTimings {
                 approach_s: 1.5,
                 grasp_s: 0.25,

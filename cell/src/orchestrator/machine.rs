@@ -227,6 +227,7 @@ impl Job {
             squeeze_attempts: self.squeeze_attempts,
             place_attempts: self.place_attempts,
             estimate: self.estimate,
+            early: None,
             timings: self.timings,
             arrived_sim_s: self.arrived_sim_s,
             wall_clock_unix_s: if wall_unix_s.is_finite() {

@@ -42,5 +42,5 @@ pub use context::{CellContext, Classification};
 pub use event::{Arrival, Estimate, Event, Phase};
 pub use journal::{read_outcomes, recorded_ids, Journal, JournalError, RecordedIds, TailRepair};
 pub use machine::{MachineConfig, MachineConfigError, Orchestrator, PhaseTimeouts, State};
-pub use outcome::{settled, Outcome, PhaseTimings, WALL_CLOCK_KEY};
+pub use outcome::{settled, EarlyDecided, Outcome, PhaseTimings, WALL_CLOCK_KEY};
 pub use policy_watch::{PolicyWatchError, PolicyWatcher};

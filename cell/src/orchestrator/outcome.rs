@@ -31,6 +31,20 @@ pub struct PhaseTimings {
     pub cycle_s: f64,
 }
 
+/// The class the early decision was certain of during a squeeze (the squeeze released there;
+/// the object's `class` is the policy's answer on the final estimate, and may differ).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EarlyDecided {
+    pub class: String,
+    /// The squeeze attempt it was decided in.
+    pub attempt: u32,
+    /// Device time of the provisional estimate's last sample (s, on the squeeze's clock).
+    pub at_s: f64,
+    /// Stream messages the provisional estimate was formed of.
+    pub samples: u32,
+}
+
 /// What happened to one object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -56,6 +70,9 @@ pub struct Outcome {
     /// The estimate the class was decided on (the last usable one); non-finite values are
     /// stored as `None`.
     pub estimate: Option<Estimate>,
+    /// The early decision, when the cell decides early and one was certain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub early: Option<EarlyDecided>,
     pub timings: PhaseTimings,
     /// Simulated time at which the arrival was accepted.
     pub arrived_sim_s: f64,
@@ -147,6 +164,7 @@ mod tests {
                 max_force_n: Some(40.5),
                 ..Estimate::default()
             }),
+            early: None,
             timings: PhaseTimings {
                 approach_s: 2.0,
                 grasp_s: 0.5,

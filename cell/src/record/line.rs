@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use super::schema::{
     Decision, FaultRecord, LogLine, PolicyRecord, Record, RecordError, RecordedEstimate,
-    RecordedSample, SqueezeBegin, SqueezeEnd, StateTransition,
+    RecordedProvisional, RecordedSample, SqueezeBegin, SqueezeEnd, StateTransition,
 };
 use super::{LiveServer, RecordSink, Recorder, RecordingStats};
 use crate::config::SqueezeParams;
@@ -153,6 +153,14 @@ impl LineRecorder {
         if msg.is_final() {
             self.write(Record::Estimate(&RecordedEstimate::from_msg(msg)));
         }
+    }
+
+    /// A provisional estimate and the early decision's verdict on it.
+    pub fn provisional(&mut self, msg: &EstimateMsg, certain_class: Option<&str>) {
+        self.write(Record::Provisional(&RecordedProvisional::from_msg(
+            msg,
+            certain_class,
+        )));
     }
 
     /// An object's journal record, decided with the policy of `policy_file` parsed from
@@ -335,10 +343,10 @@ mod tests {
         opts.thickness_mm = Some(can.thickness_mm);
         opts.contact_area_mm2 = Some(area);
         let e = skills::estimate::estimate(&samples, &opts).unwrap();
-        let mut running = estimate_msg(7, 2, false, &e);
+        let mut running = estimate_msg(7, 2, crate::ipc::EstimateKind::Running, &e);
         running.hc_k_pa = 1.0;
         r.estimate(&running);
-        let msg = estimate_msg(7, 2, true, &e);
+        let msg = estimate_msg(7, 2, crate::ipc::EstimateKind::Final, &e);
         r.estimate(&msg);
         let outcome = Outcome {
             object_id: 7,
@@ -350,6 +358,7 @@ mod tests {
             squeeze_attempts: 2,
             place_attempts: 1,
             estimate: None,
+            early: None,
             timings: PhaseTimings::default(),
             arrived_sim_s: 10.0,
             wall_clock_unix_s: 0.0,

@@ -238,6 +238,7 @@ mod tests {
             policy_sha256: "00".into(),
             squeeze_attempts: 1,
             place_attempts: 1,
+            early: None,
             timings: Default::default(),
             arrived_sim_s: 0.0,
         };

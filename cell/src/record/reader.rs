@@ -319,7 +319,7 @@ impl State {
                 }
             }
             // The live view and Foxglove show these; replay and tuning do not need them.
-            Some(Topic::States) | Some(Topic::Log) | None => {}
+            Some(Topic::States) | Some(Topic::Log) | Some(Topic::Provisionals) | None => {}
         }
         Ok(())
     }

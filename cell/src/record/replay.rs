@@ -138,6 +138,7 @@ fn empty_decision(object: &RecordedObject) -> super::schema::Decision {
         policy_sha256: String::new(),
         squeeze_attempts: object.squeezes.len() as u32,
         place_attempts: 0,
+        early: None,
         timings: Default::default(),
         arrived_sim_s: 0.0,
     }

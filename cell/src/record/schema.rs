@@ -21,7 +21,7 @@ use sha2::{Digest, Sha256};
 use skills::estimate::MaterialEstimate;
 use skills::policy::{Feature, FeatureSource};
 
-use crate::orchestrator::{Estimate, Outcome, PhaseTimings};
+use crate::orchestrator::{EarlyDecided, Estimate, Outcome, PhaseTimings};
 
 /// The channels of a recording, in the order they are registered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -32,6 +32,9 @@ pub enum Topic {
     Squeezes,
     /// [`RecordedEstimate`]: the final estimate of each squeeze.
     Estimates,
+    /// [`RecordedProvisional`]: the provisional estimates during a squeeze that decides early,
+    /// with the early decision's verdict on each.
+    Provisionals,
     /// [`Decision`]: one per object (class, bin, reason, policy, expected class).
     Decisions,
     /// [`PolicyRecord`]: the text of each policy a decision used (once per content hash).
@@ -46,10 +49,11 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::GripperSamples,
         Topic::Squeezes,
         Topic::Estimates,
+        Topic::Provisionals,
         Topic::Decisions,
         Topic::Policies,
         Topic::States,
@@ -63,6 +67,7 @@ impl Topic {
             Topic::GripperSamples => "gripper_samples",
             Topic::Squeezes => "squeezes",
             Topic::Estimates => "estimates",
+            Topic::Provisionals => "provisional_estimates",
             Topic::Decisions => "decisions",
             Topic::Policies => "policies",
             Topic::States => "states",
@@ -83,6 +88,7 @@ impl Topic {
             Topic::GripperSamples => "sortcell.GripperSample",
             Topic::Squeezes => "sortcell.Squeeze",
             Topic::Estimates => "sortcell.Estimate",
+            Topic::Provisionals => "sortcell.ProvisionalEstimate",
             Topic::Decisions => "sortcell.Decision",
             Topic::Policies => "sortcell.Policy",
             Topic::States => "sortcell.StateTransition",
@@ -215,6 +221,26 @@ fn json_schema(topic: Topic) -> Value {
                 properties,
             )
         }
+        Topic::Provisionals => object_schema(
+            topic,
+            "A provisional estimate during a squeeze (the samples so far as if it ended there) and the early decision's verdict",
+            json!({
+                "object_id": integer("object id"),
+                "attempt": integer("squeeze attempt"),
+                "samples": integer("stream messages it was formed of"),
+                "time_s": {"type": "number", "description": "device time of its last sample (s)"},
+                "hc_k_pa": number_or_null("Hunt-Crossley K (Pa)"),
+                "hc_k_se_pa": number_or_null("standard error of K (Pa)"),
+                "hc_eta_pa_s": number_or_null("Hunt-Crossley eta (Pa s)"),
+                "hc_eta_se_pa_s": number_or_null("standard error of eta (Pa s)"),
+                "hc_n": number_or_null("Hunt-Crossley n"),
+                "hc_n_se": number_or_null("standard error of n"),
+                "max_strain": number_or_null("maximum strain so far"),
+                "max_force_n": number_or_null("maximum force so far (N)"),
+                "linear_modulus_pa": number_or_null("linear modulus so far (Pa)"),
+                "certain_class": string_or_null("the class the policy is certain of (the squeeze releases); null: squeeze on"),
+            }),
+        ),
         Topic::Decisions => object_schema(
             topic,
             "What the cell decided for one object (the last record of the object)",
@@ -231,6 +257,10 @@ fn json_schema(topic: Topic) -> Value {
                 "policy_sha256": {"type": "string", "description": "SHA-256 of the policy file's bytes (its text is on the policies channel)"},
                 "squeeze_attempts": integer("squeezes started"),
                 "place_attempts": integer("place moves started"),
+                "early": {"type": ["object", "null"], "description": "the class the early decision was certain of during the squeeze (absent: none was)", "properties": {
+                    "class": {"type": "string"}, "attempt": {"type": "integer"},
+                    "at_s": {"type": "number", "description": "device time of the decision in the squeeze (s)"},
+                    "samples": {"type": "integer", "description": "stream messages it was formed of"}}},
                 "timings": {"type": "object", "description": "phase durations (simulated s)", "properties": {
                     "approach_s": {"type": "number"}, "grasp_s": {"type": "number"},
                     "squeeze_s": {"type": "number"}, "classify_s": {"type": "number"},
@@ -579,6 +609,49 @@ pub struct RecordedEstimate {
     pub hysteresis_energy_j: Option<f64>,
 }
 
+/// A provisional estimate and the early decision's verdict on it (`certain_class`: the class
+/// the policy was certain of, and the squeeze released; `None`: it squeezed on).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordedProvisional {
+    pub object_id: u64,
+    pub attempt: u32,
+    pub samples: u32,
+    pub time_s: f64,
+    pub hc_k_pa: Option<f64>,
+    pub hc_k_se_pa: Option<f64>,
+    pub hc_eta_pa_s: Option<f64>,
+    pub hc_eta_se_pa_s: Option<f64>,
+    pub hc_n: Option<f64>,
+    pub hc_n_se: Option<f64>,
+    pub max_strain: Option<f64>,
+    pub max_force_n: Option<f64>,
+    pub linear_modulus_pa: Option<f64>,
+    pub certain_class: Option<String>,
+}
+
+impl RecordedProvisional {
+    /// The record of the provisional estimator message `msg` answered with `certain_class`.
+    pub fn from_msg(msg: &crate::ipc::EstimateMsg, certain_class: Option<&str>) -> Self {
+        let f = |v: f64| finite(Some(v));
+        RecordedProvisional {
+            object_id: msg.object_id,
+            attempt: msg.attempt,
+            samples: msg.samples,
+            time_s: msg.time_s,
+            hc_k_pa: f(msg.hc_k_pa),
+            hc_k_se_pa: f(msg.hc_k_se_pa),
+            hc_eta_pa_s: f(msg.hc_eta_pa_s),
+            hc_eta_se_pa_s: f(msg.hc_eta_se_pa_s),
+            hc_n: f(msg.hc_n),
+            hc_n_se: f(msg.hc_n_se),
+            max_strain: f(msg.max_strain),
+            max_force_n: f(msg.max_force_n),
+            linear_modulus_pa: f(msg.linear_modulus_pa),
+            certain_class: certain_class.map(str::to_string),
+        }
+    }
+}
+
 fn finite(v: Option<f64>) -> Option<f64> {
     v.filter(|x| x.is_finite())
 }
@@ -784,6 +857,9 @@ pub struct Decision {
     pub policy_sha256: String,
     pub squeeze_attempts: u32,
     pub place_attempts: u32,
+    /// The early decision during the squeeze, if one was certain.
+    #[serde(default)]
+    pub early: Option<EarlyDecided>,
     pub timings: PhaseTimings,
     pub arrived_sim_s: f64,
 }
@@ -805,6 +881,7 @@ impl Decision {
             policy_sha256: policy_sha256.to_string(),
             squeeze_attempts: o.squeeze_attempts,
             place_attempts: o.place_attempts,
+            early: o.early.clone(),
             timings: o.timings.clone(),
             arrived_sim_s: o.arrived_sim_s,
         }
@@ -822,6 +899,7 @@ impl Decision {
             squeeze_attempts: self.squeeze_attempts,
             place_attempts: self.place_attempts,
             estimate,
+            early: self.early.clone(),
             timings: self.timings.clone(),
             arrived_sim_s: self.arrived_sim_s,
             wall_clock_unix_s: 0.0,
@@ -962,6 +1040,7 @@ pub enum Record<'a> {
     Sample(&'a RecordedSample),
     SqueezeEnd(&'a SqueezeEnd),
     Estimate(&'a RecordedEstimate),
+    Provisional(&'a RecordedProvisional),
     Policy(&'a PolicyRecord),
     Decision(&'a Decision),
     State(&'a StateTransition),
@@ -976,6 +1055,7 @@ impl Record<'_> {
             Record::SqueezeBegin(_) | Record::SqueezeEnd(_) => Topic::Squeezes,
             Record::Sample(_) => Topic::GripperSamples,
             Record::Estimate(_) => Topic::Estimates,
+            Record::Provisional(_) => Topic::Provisionals,
             Record::Policy(_) => Topic::Policies,
             Record::Decision(_) => Topic::Decisions,
             Record::State(_) => Topic::States,
@@ -1039,6 +1119,11 @@ impl Encoder {
                     .remove(&(e.object_id, e.attempt))
                     .map_or(0.0, |(_, last)| last);
                 serde_json::to_writer(&mut *buf, e)?;
+                t
+            }
+            Record::Provisional(p) => {
+                let t = self.squeeze_time(p.object_id, p.attempt, p.time_s);
+                serde_json::to_writer(&mut *buf, p)?;
                 t
             }
             Record::Policy(p) => {
@@ -1158,9 +1243,21 @@ mod tests {
             policy_sha256: policy_sha256("x"),
             squeeze_attempts: 2,
             place_attempts: 1,
+            early: Some(EarlyDecided {
+                class: "metal".into(),
+                attempt: 1,
+                at_s: 0.4,
+                samples: 120,
+            }),
             timings: PhaseTimings::default(),
             arrived_sim_s: 90.0,
         };
+        let mut msg = crate::ipc::EstimateMsg::absent(3, 1, crate::ipc::EstimateKind::Provisional);
+        msg.hc_k_pa = 2.0e5;
+        msg.hc_k_se_pa = 1.0e3;
+        msg.samples = 120;
+        msg.time_s = 0.4;
+        let provisional = RecordedProvisional::from_msg(&msg, Some("metal"));
         let policy = PolicyRecord::new("p.yaml", "version: 1\n", 1.0);
         let state = StateTransition {
             time_s: 1.0,
@@ -1186,6 +1283,7 @@ mod tests {
             Record::SqueezeEnd(&end),
             Record::Sample(&sample),
             Record::Estimate(&estimate),
+            Record::Provisional(&provisional),
             Record::Decision(&decision),
             Record::Policy(&policy),
             Record::State(&state),

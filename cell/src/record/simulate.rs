@@ -124,6 +124,7 @@ pub fn record_squeeze(
         policy_sha256: policy.map_or(String::new(), |p| p.record.sha256.clone()),
         squeeze_attempts: 1,
         place_attempts: u32::from(policy.is_some()),
+        early: None,
         timings: PhaseTimings {
             squeeze_s: duration_s,
             cycle_s: duration_s,

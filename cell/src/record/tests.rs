@@ -33,6 +33,7 @@ pub(crate) const GEN3_SQUEEZE: SqueezeParams = SqueezeParams {
     profile: robots::device::SqueezeProfile::CONSTANT,
     lift_while_squeezing: false,
     early_decision: false,
+    budget_s: None,
 };
 
 /// The shipped default policy and its record.
