@@ -76,6 +76,26 @@ fn the_fast_gen3_config_sorts_over_10_objects_per_minute_at_99_5_percent() {
     // The squeezes ended early: far shorter than the study's 1.6 mm/s (about 74 s).
     let squeeze_s = summary["phase_s_mean"]["squeeze"].as_f64().unwrap();
     assert!(squeeze_s < 2.0, "mean squeeze {squeeze_s} s");
+    // Most squeezes released on the orchestrator's verdict (the estimator's provisional
+    // estimate certain of a class), and the final estimate's class agreed with it.
+    let records: Vec<Value> = std::fs::read_to_string(dir.join("journal.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let early: Vec<&Value> = records.iter().filter(|r| !r["early"].is_null()).collect();
+    assert!(early.len() >= 150, "{} of 300 decided early", early.len());
+    for r in &early {
+        let e = &r["early"];
+        assert_eq!(
+            e["class"], r["class"],
+            "object {}: early and final class",
+            r["object_id"]
+        );
+        let at_s = e["at_s"].as_f64().unwrap();
+        let squeeze_s = r["timings"]["squeeze_s"].as_f64().unwrap();
+        assert!(at_s > 0.0 && at_s < squeeze_s, "{r}");
+    }
 }
 
 #[test]
@@ -607,4 +627,37 @@ fn a_frozen_driver_is_killed_as_hung_and_restarted_and_every_object_is_recorded_
         .filter(|o| o["bin"] != o["expected"])
         .collect();
     assert!(wrong.is_empty(), "{wrong:?}");
+}
+
+#[test]
+fn a_squeeze_ends_at_its_time_budget() {
+    // config/cell.yaml with `squeeze.budget_s: 10`: at 1.6 mm/s the compression stops after
+    // 10 s (16 mm of travel, 5 of them before contact) instead of at 80 % strain after ~37 s,
+    // then releases as always.
+    let dir = scratch("budget");
+    let text = std::fs::read_to_string(repo().join("config/cell.yaml")).unwrap();
+    let policy = repo().join("policies/recycling.yaml");
+    let text = text
+        .replace(
+            "policy: ../policies/recycling.yaml",
+            &format!("policy: {}", policy.display()),
+        )
+        .replace(
+            "  force_limit_n: 50 ",
+            "  budget_s: 10\n  force_limit_n: 50 ",
+        );
+    assert!(text.contains("budget_s: 10\n"));
+    let config = dir.join("cell.yaml");
+    std::fs::write(&config, text).unwrap();
+    let config = config.to_str().unwrap();
+    run_line(&dir, &["--config", config, "--count", "3", "--seed", "11"]);
+    let records = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+    for line in records.lines() {
+        let r: Value = serde_json::from_str(line).unwrap();
+        let squeeze_s = r["timings"]["squeeze_s"].as_f64().unwrap();
+        let max_strain = r["estimate"]["max_strain"].as_f64().unwrap();
+        // 10 s closing and as long opening again.
+        assert!((19.0..21.0).contains(&squeeze_s), "{r}");
+        assert!(max_strain < 0.3, "{r}");
+    }
 }

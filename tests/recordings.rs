@@ -578,3 +578,78 @@ fn run_live_serves_the_line_over_the_foxglove_websocket_protocol() {
         "{decision}"
     );
 }
+
+/// The fast cell decides early across its processes: every provisional estimate the orchestrator
+/// answered is on the recording's `provisional_estimates` channel with its verdict, and each
+/// object the journal says was decided early has the provisional estimate that released its
+/// squeeze there (same attempt, samples and class) and the decision record carries it too.
+#[test]
+fn a_fast_run_records_its_provisional_estimates_and_the_verdicts_that_released_the_squeezes() {
+    let dir = scratch("fast-provisional");
+    let rec = dir.join("fast.mcap");
+    run_line(
+        &dir,
+        &[
+            "--config",
+            "config/cell_fast.yaml",
+            "--count",
+            "12",
+            "--seed",
+            "5",
+            "--record",
+            rec.to_str().unwrap(),
+        ],
+    );
+    let bytes = std::fs::read(&rec).unwrap();
+    let mut provisional = Vec::new();
+    let mut decisions = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let value = || serde_json::from_slice::<Value>(&message.data).unwrap();
+        if message.channel.topic.ends_with("/provisional_estimates") {
+            provisional.push(value());
+        } else if message.channel.topic.ends_with("/decisions") {
+            decisions.push(value());
+        }
+    }
+    let journal: Vec<Value> = std::fs::read_to_string(dir.join("journal.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(decisions.len(), 12);
+    let early: Vec<&Value> = journal.iter().filter(|r| !r["early"].is_null()).collect();
+    assert!(early.len() >= 6, "{} of 12 decided early", early.len());
+    for r in early {
+        let e = &r["early"];
+        let releasing: Vec<&Value> = provisional
+            .iter()
+            .filter(|p| p["object_id"] == r["object_id"] && !p["certain_class"].is_null())
+            .collect();
+        assert_eq!(releasing.len(), 1, "one release per decided squeeze: {r}");
+        let p = releasing[0];
+        assert_eq!(
+            (&p["attempt"], &p["samples"], &p["certain_class"]),
+            (&e["attempt"], &e["samples"], &e["class"]),
+            "{p}"
+        );
+        // Its interval is what the policy was certain of: K and eta with their errors.
+        assert!(p["hc_k_se_pa"].as_f64().unwrap() > 0.0, "{p}");
+        assert!(p["hc_eta_se_pa_s"].as_f64().unwrap() > 0.0, "{p}");
+        let decision = decisions
+            .iter()
+            .find(|d| d["object_id"] == r["object_id"])
+            .unwrap();
+        assert_eq!(&decision["early"], e);
+    }
+    // Estimates that could not decide come before a release, answered "squeeze on".
+    assert!(
+        provisional
+            .iter()
+            .filter(|p| p["certain_class"].is_null())
+            .count()
+            > 12,
+        "{} provisional estimates",
+        provisional.len()
+    );
+}

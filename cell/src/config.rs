@@ -934,6 +934,25 @@ mod tests {
                 "{to}: {err}"
             );
         }
+        // The time budget, where a config states one.
+        let budget = replace(
+            GEN3,
+            "force_limit_n: 50",
+            "force_limit_n: 50\n  budget_s: 1e-3",
+        );
+        let err = CellConfig::from_yaml_str(&budget, "cell.yaml").unwrap_err();
+        assert_eq!(err.line, line_of(&budget, "budget_s: 1e-3"), "{err}");
+        assert!(
+            err.message.contains("squeeze.budget_s") && err.message.contains("[0.05, 600] s"),
+            "{err}"
+        );
+        let budget = replace(
+            GEN3,
+            "force_limit_n: 50",
+            "force_limit_n: 50\n  budget_s: 30",
+        );
+        let config = CellConfig::from_yaml_str(&budget, "cell.yaml").unwrap();
+        assert_eq!(config.squeeze.budget_s, Some(30.0));
         let bad = replace(GEN3, "[0.45, 0.0, 0.10]", "[1e300, 0.0, 0.10]");
         let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
         assert!(err.message.contains("[-5, 5] m"), "{err}");

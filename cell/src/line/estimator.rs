@@ -280,4 +280,88 @@ mod tests {
             assert!(present >= 8, "{name}: only {present} features estimated");
         }
     }
+
+    /// The orchestrator decides on the provisional estimate as published: for every estimate
+    /// the schedule makes due in a fast squeeze of each waste item, the class certain over the
+    /// wire (the message's features and standard errors) is the class certain in process; the
+    /// boxes and cans become certain before their compression ends (the bottle, whose K and
+    /// eta lie near its box's edges, does not).
+    #[test]
+    fn the_provisional_message_is_as_certain_as_the_estimate_it_carries() {
+        use robots::device::{Gripper, SpeedChange, SqueezeCommand, SqueezeProfile, StopCondition};
+        use robots::sim::gripper::SimGripper;
+        use robots::sim::object::SimObject;
+        use skills::classify::certain_class;
+        use skills::estimate::OnlineEstimator;
+        use skills::policy::Policy;
+        use skills::squeeze::estimate_options;
+
+        let library =
+            MaterialLibrary::from_yaml_str(include_str!("../../../config/materials.yaml")).unwrap();
+        let policy =
+            Policy::from_yaml_str(include_str!("../../../policies/recycling_fast.yaml")).unwrap();
+        let sigmas = policy.decision().unwrap().sigmas;
+        let device = Device::Robotiq2F85;
+        let mut decided = Vec::new();
+        for name in [
+            "small_box",
+            "carton",
+            "small_bottle",
+            "steel_can",
+            "aluminium_can",
+        ] {
+            let m = library.get(name).unwrap();
+            let object = SimObject::nominal(m);
+            let start = SqueezeStart {
+                device,
+                width_mm: m.thickness_mm + 5.0,
+                thickness_mm: Some(m.thickness_mm),
+                contact_area_mm2: object.contact_area_mm2(device.default_pad_area_mm2()),
+            };
+            let mut gripper = SimGripper::new(device, 3);
+            gripper.place(object);
+            gripper.move_to_width(start.width_mm).unwrap();
+            let command = SqueezeCommand {
+                speed_mm_s: 131.33,
+                profile: SqueezeProfile::with_changes(&[SpeedChange {
+                    at_strain: None,
+                    at_force_n: Some(32.0),
+                    speed_mm_s: 40.0,
+                }])
+                .unwrap(),
+                stop: StopCondition::strain_or_force(0.8, 50.0),
+                thickness_mm: Some(m.thickness_mm),
+            };
+            let mut estimator = OnlineEstimator::new(estimate_options(&start)).unwrap();
+            let mut schedule = ProvisionalSchedule::default();
+            let (mut count, mut certain_at) = (0u64, None);
+            gripper
+                .squeeze_controlled(&command, &mut |sample| {
+                    estimator.push(sample).unwrap();
+                    count += 1;
+                    if schedule.due(count as usize) {
+                        let p = provisional(&estimator);
+                        let msg = provisional_msg(1, 1, count, sample.time_s, p.as_ref());
+                        let wire = certain_class(&policy, &msg, msg.hc_errors().as_ref(), sigmas);
+                        let here = p.as_ref().and_then(|p| {
+                            certain_class(&policy, &p.estimate, p.errors.as_ref(), sigmas)
+                        });
+                        assert_eq!(wire, here, "{name} after {count} samples");
+                        assert_eq!((msg.samples, msg.time_s), (count as u32, sample.time_s));
+                        if here.is_some() && certain_at.is_none() {
+                            certain_at = Some(count);
+                        }
+                    }
+                    robots::device::SqueezeControl::Continue
+                })
+                .unwrap();
+            if certain_at.is_some_and(|c| (c as usize) < estimator.running().samples) {
+                decided.push(name);
+            }
+        }
+        assert_eq!(
+            decided,
+            ["small_box", "carton", "steel_can", "aluminium_can"]
+        );
+    }
 }
