@@ -159,6 +159,8 @@ struct SqueezeFile {
 struct SpeedChangeFile {
     at_strain: Option<f64>,
     at_force_n: Option<f64>,
+    #[serde(default)]
+    not_before_strain: Option<f64>,
     speed_mm_s: f64,
 }
 
@@ -355,6 +357,7 @@ impl CellConfig {
                     .map(|c| SpeedChange {
                         at_strain: c.at_strain,
                         at_force_n: c.at_force_n,
+                        not_before_strain: c.not_before_strain,
                         speed_mm_s: c.speed_mm_s,
                     })
                     .collect();
@@ -579,8 +582,13 @@ mod tests {
         assert_eq!(s.speed_mm_s, 131.33);
         let change = s.profile.changes().next().unwrap();
         assert_eq!(
-            (change.at_strain, change.at_force_n, change.speed_mm_s),
-            (None, Some(32.0), 40.0)
+            (
+                change.at_strain,
+                change.at_force_n,
+                change.not_before_strain,
+                change.speed_mm_s
+            ),
+            (None, Some(32.0), Some(0.06), 40.0)
         );
         assert!(s.lift_while_squeezing && s.early_decision);
         assert_eq!(fast.policy, "policies/recycling_fast.yaml");
@@ -591,7 +599,7 @@ mod tests {
         let warnings = gen3.policy_warnings(&policy);
         assert_eq!(warnings.len(), 1, "{warnings:?}");
         assert!(
-            warnings[0].contains("131.33 mm/s, then 40 mm/s from 32 N"),
+            warnings[0].contains("131.33 mm/s, then 40 mm/s from 32 N (not before strain 0.06)"),
             "{warnings:?}"
         );
         assert!(warnings[0].contains("1.6 mm/s"), "{warnings:?}");
@@ -603,10 +611,15 @@ mod tests {
 
     #[test]
     fn bad_speed_changes_name_their_line() {
-        let bad = replace(FAST, "{at_force_n: 32, speed_mm_s: 40}", "{speed_mm_s: 40}");
+        let change = "{at_force_n: 32, not_before_strain: 0.06, speed_mm_s: 40}";
+        let bad = replace(FAST, change, "{not_before_strain: 0.06, speed_mm_s: 40}");
         let err = CellConfig::from_yaml_str(&bad, "fast.yaml").unwrap_err();
         assert!(err.message.contains("a strain or a force"), "{err}");
-        assert_eq!(err.line, line_of(&bad, "speed_changes:") + 1, "{err}");
+        assert_eq!(err.line, line_of(&bad, "{not_before_strain: 0.06"), "{err}");
+        let bad = replace(FAST, "not_before_strain: 0.06", "not_before_strain: 1.5");
+        let err = CellConfig::from_yaml_str(&bad, "fast.yaml").unwrap_err();
+        assert!(err.message.contains("not_before_strain"), "{err}");
+        assert_eq!(err.line, line_of(&bad, "not_before_strain: 1.5"), "{err}");
         let bad = replace(FAST, "at_force_n: 32", "at_force: 32");
         let err = CellConfig::from_yaml_str(&bad, "fast.yaml").unwrap_err();
         assert!(err.to_string().contains("at_force"), "{err}");

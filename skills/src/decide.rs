@@ -156,6 +156,7 @@ mod tests {
         plan.profile = SqueezeProfile::with_changes(&[SpeedChange {
             at_strain: Some(0.3),
             at_force_n: Some(30.0),
+            not_before_strain: None,
             speed_mm_s: 30.0,
         }])
         .unwrap();

@@ -27,10 +27,11 @@ fn fast_command(thickness_mm: f64) -> SqueezeCommand {
         profile: SqueezeProfile::with_changes(&[SpeedChange {
             at_strain: None,
             at_force_n: Some(32.0),
+            not_before_strain: Some(0.06),
             speed_mm_s: 40.0,
         }])
         .unwrap(),
-        stop: StopCondition::strain_or_force(0.8, 50.0),
+        stop: StopCondition::strain_or_force(0.8, 60.0),
         thickness_mm: Some(thickness_mm),
     }
 }
@@ -87,13 +88,14 @@ fn the_waste_set_squeezed_fast_gives_k_and_eta_apart() {
         let within = errors.iter().filter(|e| e.2 < 0.05 && e.3 < 0.15).count();
         eprintln!("{device:?}: {within} of {}", errors.len());
         // The issue asks every such squeeze within 5 % (K) and 15 % (eta). Measured on this
-        // seed set: the force device 122 of 122, the 2F-85's 10 mA counts 109 of 123 (with
-        // the change at 25 N: 118 and 83; the can's fast piece then held about two samples).
-        // These floors keep what is reached; the 2F-85 gap is open (BENCHMARKS.md, "Fast
-        // sorting").
+        // seed set with the shipped squeeze (the change at 32 N but not before 6 % strain, the
+        // force limit at 60 N): the force device 122 of 122, the 2F-85's counts 119 of 123
+        // (109 of 123 without the strain floor, 83 at 25 N: the aluminium can's fast piece
+        // then held about four or two samples, and its K came out 5-16 % off with or without
+        // noise). The four left are aluminium cans at 5.2-5.9 % (K).
         let floor = match device {
             Device::Force => 0.98,
-            _ => 0.85,
+            _ => 0.96,
         };
         assert!(errors.len() >= 100, "{device:?}: {} squeezes", errors.len());
         assert!(

@@ -326,6 +326,7 @@ mod tests {
                 profile: SqueezeProfile::with_changes(&[SpeedChange {
                     at_strain: None,
                     at_force_n: Some(32.0),
+                    not_before_strain: None,
                     speed_mm_s: 40.0,
                 }])
                 .unwrap(),

@@ -59,8 +59,12 @@ pub struct SpeedChange {
     /// From the sample at which the engineering strain (on the known thickness, else the width
     /// at contact) reaches this ...
     pub at_strain: Option<f64>,
-    /// ... or the calibrated force reaches this (N), whichever comes first ...
+    /// ... or the calibrated force reaches this (N), whichever comes first, but not before the
+    /// strain reaches `not_before_strain` (a fast start long enough for the device's sampling:
+    /// at full speed the 2F-85 samples every 0.7 mm, and a stiff item reaches its force trigger
+    /// within a few samples) ...
     pub at_force_n: Option<f64>,
+    pub not_before_strain: Option<f64>,
     /// ... the jaws close at this speed, mm/s.
     pub speed_mm_s: f64,
 }
@@ -148,6 +152,9 @@ impl SqueezeProfile {
                 }
                 _ => {}
             }
+            if let Some(e) = c.not_before_strain.filter(|e| !(0.0..1.0).contains(e)) {
+                return bad("profile.not_before_strain", e, "must be in [0, 1)");
+            }
         }
         Ok(())
     }
@@ -183,7 +190,10 @@ impl ProfileFollower {
         while let Some(Some(next)) = self.profile.changes.get(self.applied) {
             let by_strain = matches!((next.at_strain, strain), (Some(at), Some(e)) if e >= at);
             let by_force = next.at_force_n.is_some_and(|at| force_n >= at);
-            if !(by_strain || by_force) {
+            let too_soon = next
+                .not_before_strain
+                .is_some_and(|min| !matches!(strain, Some(e) if e >= min));
+            if !(by_strain || by_force) || too_soon {
                 break;
             }
             self.speed_mm_s = next.speed_mm_s;
@@ -422,6 +432,7 @@ mod tests {
         SpeedChange {
             at_strain: Some(at_strain),
             at_force_n: None,
+            not_before_strain: None,
             speed_mm_s,
         }
     }
@@ -431,6 +442,7 @@ mod tests {
         let by_force = SpeedChange {
             at_strain: Some(0.5),
             at_force_n: Some(30.0),
+            not_before_strain: None,
             speed_mm_s: 20.0,
         };
         let p = SqueezeProfile::with_changes(&[change(0.0, 80.0), by_force]).unwrap();
@@ -443,6 +455,21 @@ mod tests {
         // Once applied a change stays.
         assert_eq!(f.update(Some(0.3), 0.0), 20.0);
         assert_eq!(f.speed_mm_s(), 20.0);
+        // A force trigger that comes too soon waits for its strain.
+        let later = SpeedChange {
+            at_strain: None,
+            at_force_n: Some(32.0),
+            not_before_strain: Some(0.06),
+            speed_mm_s: 40.0,
+        };
+        let q = SqueezeProfile::with_changes(&[later]).unwrap();
+        let mut f = ProfileFollower::new(131.0, q);
+        assert_eq!(f.update(None, 35.0), 131.0);
+        assert_eq!(f.update(Some(0.04), 35.0), 131.0);
+        assert_eq!(f.update(Some(0.06), 38.0), 40.0);
+        let mut f = ProfileFollower::new(131.0, q);
+        assert_eq!(f.update(Some(0.2), 31.0), 131.0);
+        assert_eq!(f.update(Some(0.3), 32.0), 40.0);
         // By strain, and both at one sample.
         let mut f = ProfileFollower::new(131.0, p);
         assert_eq!(f.update(Some(0.6), 0.0), 20.0);
@@ -474,6 +501,7 @@ mod tests {
         let neither = SpeedChange {
             at_strain: None,
             at_force_n: None,
+            not_before_strain: None,
             speed_mm_s: 5.0,
         };
         assert_eq!(field([Some(neither), None]), "profile.at_strain");
@@ -482,6 +510,12 @@ mod tests {
             ..neither
         };
         assert_eq!(field([Some(negative), None]), "profile.at_force_n");
+        let too_late = SpeedChange {
+            at_force_n: Some(30.0),
+            not_before_strain: Some(1.0),
+            ..neither
+        };
+        assert_eq!(field([Some(too_late), None]), "profile.not_before_strain");
         assert_eq!(field([None, Some(change(0.3, 5.0))]), "profile.changes");
     }
 

@@ -496,6 +496,7 @@ mod tests {
         let profile = SqueezeProfile::with_changes(&[SpeedChange {
             at_strain: Some(0.3),
             at_force_n: None,
+            not_before_strain: None,
             speed_mm_s: 30.0,
         }])
         .unwrap();
@@ -564,6 +565,7 @@ mod tests {
         cmd.profile.changes[0] = Some(SpeedChange {
             at_strain: Some(0.3),
             at_force_n: None,
+            not_before_strain: None,
             speed_mm_s: 1.0,
         });
         assert!(matches!(

@@ -83,6 +83,7 @@ impl MadeFor {
                 close(a.speed_mm_s, b.speed_mm_s)
                     && same(a.at_strain, b.at_strain)
                     && same(a.at_force_n, b.at_force_n)
+                    && same(a.not_before_strain, b.not_before_strain)
             })
     }
 }
@@ -98,6 +99,9 @@ impl std::fmt::Display for MadeFor {
                 (Some(e), None) => write!(f, " strain {e}")?,
                 (None, Some(n)) => write!(f, " {n} N")?,
                 (None, None) => {}
+            }
+            if let Some(e) = c.not_before_strain {
+                write!(f, " (not before strain {e})")?;
             }
         }
         Ok(())

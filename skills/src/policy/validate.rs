@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 
 const TOP_KEYS: &[&str] = &["version", "reject_bin", "classes", "made_for", "decision"];
 const MADE_FOR_KEYS: &[&str] = &["speed_mm_s", "speed_changes"];
-const CHANGE_KEYS: &[&str] = &["at_strain", "at_force_n", "speed_mm_s"];
+const CHANGE_KEYS: &[&str] = &["at_strain", "at_force_n", "not_before_strain", "speed_mm_s"];
 const DECISION_KEYS: &[&str] = &["sigmas"];
 /// Longest class id or bin name (they are ids in logs, journals and configs).
 pub(super) const MAX_NAME_CHARS: usize = 64;
@@ -257,6 +257,13 @@ impl Walker {
         let at_force_n = fields
             .get("at_force_n")
             .and_then(|n| self.positive(n, "speed_changes.at_force_n"));
+        let not_before_strain = fields.get("not_before_strain").and_then(|n| {
+            let e = n.as_finite_f64().filter(|e| (0.0..1.0).contains(e));
+            if e.is_none() {
+                self.wrong_type(n, "speed_changes.not_before_strain", "a strain in [0, 1)");
+            }
+            e
+        });
         if at_strain.is_none() && at_force_n.is_none() {
             let kind = PolicyErrorKind::MissingKey {
                 key: "at_strain",
@@ -268,6 +275,7 @@ impl Walker {
         Some(SpeedChange {
             at_strain,
             at_force_n,
+            not_before_strain,
             speed_mm_s: speed?,
         })
     }
@@ -612,6 +620,7 @@ classes:
         let change = SpeedChange {
             at_strain: Some(0.3),
             at_force_n: Some(30.0),
+            not_before_strain: None,
             speed_mm_s: 30.0,
         };
         let profile = SqueezeProfile::with_changes(&[change]).unwrap();
