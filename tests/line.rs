@@ -661,3 +661,42 @@ fn a_squeeze_ends_at_its_time_budget() {
         assert!(max_strain < 0.3, "{r}");
     }
 }
+
+#[test]
+fn on_a_wall_clock_the_device_node_releases_on_a_verdict_without_waiting_for_it() {
+    // With `--real-time` the simulator paces each sample to the wall clock (5 ms apart at the
+    // 2F-85's full speed) and the device node never waits for a verdict, as on hardware: the
+    // verdict acts on the sample after it arrives. The same object unpaced (where the node
+    // waits for each due verdict) is the reference; had the verdict come too late, the squeeze
+    // would have run to its budget (1.73 s for this can instead of 0.79 s).
+    let runs: Vec<Value> = [false, true]
+        .into_iter()
+        .map(|real_time| {
+            let dir = scratch(if real_time { "wall-clock" } else { "unpaced" });
+            let mut args = vec![
+                "--config",
+                "config/cell_fast.yaml",
+                "--count",
+                "1",
+                "--seed",
+                "5",
+            ];
+            if real_time {
+                args.push("--real-time");
+            }
+            run_line(&dir, &args);
+            let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+            serde_json::from_str(journal.lines().next().unwrap()).unwrap()
+        })
+        .collect();
+    let (unpaced, wall) = (&runs[0], &runs[1]);
+    assert_eq!(unpaced["material"], "aluminium_can");
+    assert_eq!(wall["class"], "metal", "{wall}");
+    let samples = |r: &Value| r["early"]["samples"].as_u64().unwrap();
+    assert!(samples(wall) >= samples(unpaced), "{wall} {unpaced}");
+    let squeeze_s = |r: &Value| r["timings"]["squeeze_s"].as_f64().unwrap();
+    assert!(
+        squeeze_s(wall) < squeeze_s(unpaced) + 0.5,
+        "the release came late: {wall}"
+    );
+}

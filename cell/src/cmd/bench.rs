@@ -127,6 +127,7 @@ fn strategies(config: &CellConfig, speed_mm_s: f64) -> Vec<(&'static str, Value)
                 json!({
                     "at_strain": c.at_strain,
                     "at_force_n": c.at_force_n,
+                    "not_before_strain": c.not_before_strain,
                     "speed_mm_s": c.speed_mm_s,
                 })
             })
@@ -483,7 +484,7 @@ pub fn estimator_errors(
 }
 
 /// `profile` with every change's speed and force trigger scaled by `factor`, the speeds within
-/// the 2F-85's calibrated range.
+/// the 2F-85's calibrated range (strains stay: they do not depend on the speed).
 pub fn scaled_profile(profile: &SqueezeProfile, factor: f64) -> SqueezeProfile {
     let (lo, hi) = (
         robotiq_2f85::SPEED_TABLE[0].1,
@@ -544,6 +545,10 @@ mod tests {
         let factor = 30.0 / 131.33;
         assert!((change["speed_mm_s"].as_f64().unwrap() - 40.0 * factor).abs() < 1e-9);
         assert!((change["at_force_n"].as_f64().unwrap() - 32.0 * factor).abs() < 1e-9);
+        assert_eq!(
+            change["not_before_strain"], 0.06,
+            "a strain floor is not scaled"
+        );
         let slow = scaled_profile(&config.squeeze.profile, 0.01);
         assert_eq!(slow.changes[0].unwrap().speed_mm_s, 1.6);
         // A config without any of them runs the constant strategy only.

@@ -63,6 +63,11 @@ impl World {
         self.clock.advance(dt_s);
         self.clock.pace();
     }
+
+    fn advance_to(&mut self, time_s: f64) {
+        self.clock.advance_to(time_s);
+        self.clock.pace();
+    }
 }
 
 type Shared = Rc<RefCell<World>>;
@@ -400,7 +405,9 @@ impl Gripper for SimGripperDevice {
         let start_s = self.world.borrow().clock.now_s();
         let world = &self.world;
         let report = self.inner.squeeze_controlled(cmd, &mut |s| {
-            world.borrow_mut().clock.advance_to(start_s + s.time_s);
+            // Paced per sample: with a wall clock the samples come at the device's rate, so
+            // whoever watches them (an early decision) answers in the device's time.
+            world.borrow_mut().advance_to(start_s + s.time_s);
             on_sample(s)
         })?;
         let mut world = self.world.borrow_mut();
