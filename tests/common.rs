@@ -79,3 +79,12 @@ pub fn run_line(dir: &Path, extra: &[&str]) -> serde_json::Value {
     );
     serde_json::from_str(stdout(&out).trim()).unwrap()
 }
+
+/// The records of a journal file, in order.
+pub fn journal_records(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}

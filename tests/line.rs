@@ -7,18 +7,13 @@ mod common;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::{cell_name, repo, run, run_line, scratch, sortcell, stderr, stdout};
+use common::{cell_name, journal_records, repo, run, run_line, scratch, sortcell, stderr, stdout};
 use serde_json::Value;
 
 fn journal_ids(path: &Path) -> Vec<u64> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<Value>(l).unwrap()["object_id"]
-                .as_u64()
-                .unwrap()
-        })
+    journal_records(path)
+        .iter()
+        .map(|r| r["object_id"].as_u64().unwrap())
         .collect()
 }
 
@@ -53,7 +48,7 @@ fn gen3_2f85_sorts_100_waste_objects_into_the_right_bins() {
 
 #[test]
 fn the_fast_gen3_config_sorts_over_10_objects_per_minute_at_99_5_percent() {
-    // config/cell_fast.yaml: the 2F-85's fastest squeeze with a speed change at 25 N, the early
+    // config/cell_fast.yaml: the 2F-85's fastest squeeze with a speed change at 32 N, the early
     // decision and the lift while squeezing (issue goal: >= 10 objects/min at >= 99.5 %; the
     // 2,000-object seeds of BENCHMARKS.md are not this one).
     let dir = scratch("fast");
@@ -78,11 +73,7 @@ fn the_fast_gen3_config_sorts_over_10_objects_per_minute_at_99_5_percent() {
     assert!(squeeze_s < 2.0, "mean squeeze {squeeze_s} s");
     // Most squeezes released on the orchestrator's verdict (the estimator's provisional
     // estimate certain of a class), and the final estimate's class agreed with it.
-    let records: Vec<Value> = std::fs::read_to_string(dir.join("journal.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let records = journal_records(&dir.join("journal.jsonl"));
     let early: Vec<&Value> = records.iter().filter(|r| !r["early"].is_null()).collect();
     assert!(early.len() >= 150, "{} of 300 decided early", early.len());
     for r in &early {
@@ -519,15 +510,6 @@ fn signal(pid: u32, name: &str) {
     assert!(status.success(), "kill -{name} {pid}");
 }
 
-/// The journal's records as JSON, in file order.
-fn journal_records(path: &Path) -> Vec<Value> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
-
 #[test]
 fn a_second_ctrl_c_to_the_supervisor_stops_at_once_and_resume_sorts_the_stopped_object() {
     let dir = scratch("ctrlc2");
@@ -651,9 +633,7 @@ fn a_squeeze_ends_at_its_time_budget() {
     std::fs::write(&config, text).unwrap();
     let config = config.to_str().unwrap();
     run_line(&dir, &["--config", config, "--count", "3", "--seed", "11"]);
-    let records = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
-    for line in records.lines() {
-        let r: Value = serde_json::from_str(line).unwrap();
+    for r in journal_records(&dir.join("journal.jsonl")) {
         let squeeze_s = r["timings"]["squeeze_s"].as_f64().unwrap();
         let max_strain = r["estimate"]["max_strain"].as_f64().unwrap();
         // 10 s closing and as long opening again.
@@ -685,8 +665,7 @@ fn on_a_wall_clock_the_device_node_releases_on_a_verdict_without_waiting_for_it(
                 args.push("--real-time");
             }
             run_line(&dir, &args);
-            let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
-            serde_json::from_str(journal.lines().next().unwrap()).unwrap()
+            journal_records(&dir.join("journal.jsonl")).remove(0)
         })
         .collect();
     let (unpaced, wall) = (&runs[0], &runs[1]);

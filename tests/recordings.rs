@@ -376,13 +376,9 @@ fn messages_per_topic(path: &Path) -> std::collections::BTreeMap<String, usize> 
 }
 
 fn journal_classes(path: &Path) -> Vec<(u64, Value)> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            let v: Value = serde_json::from_str(l).unwrap();
-            (v["object_id"].as_u64().unwrap(), v["class"].clone())
-        })
+    common::journal_records(path)
+        .into_iter()
+        .map(|v| (v["object_id"].as_u64().unwrap(), v["class"].clone()))
         .collect()
 }
 
@@ -612,11 +608,7 @@ fn a_fast_run_records_its_provisional_estimates_and_the_verdicts_that_released_t
             decisions.push(value());
         }
     }
-    let journal: Vec<Value> = std::fs::read_to_string(dir.join("journal.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let journal = common::journal_records(&dir.join("journal.jsonl"));
     assert_eq!(decisions.len(), 12);
     let early: Vec<&Value> = journal.iter().filter(|r| !r["early"].is_null()).collect();
     assert!(early.len() >= 6, "{} of 12 decided early", early.len());

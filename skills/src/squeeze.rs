@@ -32,8 +32,11 @@ pub struct SqueezePlan {
     pub profile: SqueezeProfile,
     /// Stop the compression at this strain ...
     pub target_strain: f64,
-    /// ... or at this force, N, whichever comes first.
+    /// ... or at this force, N, whichever comes first ...
     pub force_limit_n: f64,
+    /// ... or once it has lasted this long (device time since its first sample, s); `None`:
+    /// no time budget.
+    pub budget_s: Option<f64>,
     /// The squeeze starts this far above the object's thickness, mm.
     pub start_margin_mm: f64,
 }
@@ -139,11 +142,17 @@ pub fn squeeze_watched(
     sink.begin(&start).map_err(SkillError::Sink)?;
     watch.begin(&start);
     let mut sink_error = None;
+    let mut first_s = None;
     let result = gripper.squeeze_controlled(&cmd, &mut |s| {
         if sink_error.is_none() {
             sink_error = sink.sample(s).err();
         }
-        watch.sample(&s)
+        let control = watch.sample(&s);
+        let start_s = *first_s.get_or_insert(s.time_s);
+        if plan.budget_s.is_some_and(|b| s.time_s - start_s >= b) {
+            return SqueezeControl::Release;
+        }
+        control
     });
     match (result, sink_error) {
         (Ok(report), None) => {

@@ -88,6 +88,7 @@ pub fn squeeze_plan(speed_mm_s: f64) -> SqueezePlan {
         profile: Default::default(),
         target_strain: 0.8,
         force_limit_n: 50.0,
+        budget_s: None,
         start_margin_mm: 5.0,
     }
 }

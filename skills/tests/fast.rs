@@ -1,6 +1,6 @@
 //! The fast squeeze on the simulator (issue: fast sorting): the profiled squeeze of
-//! config/cell_fast.yaml (131.33 mm/s, then 40 mm/s from 32 N) tells K from eta within the
-//! compression, on the 2F-85's 10 mA current counts and on a force device, and the early decision
+//! config/cell_fast.yaml (131.33 mm/s, then 40 mm/s from 32 N but not before 6 % strain) tells
+//! K from eta within the compression, on the 2F-85's 10 mA current counts and on a force device, and the early decision
 //! of policies/recycling_fast.yaml never picks a wrong class.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -20,7 +20,8 @@ const LIBRARY: &str = include_str!("../../config/materials.yaml");
 const FAST_POLICY: &str = include_str!("../../policies/recycling_fast.yaml");
 const WASTE: [&str; 7] = robots::sim::conveyor::WASTE_SORTING_SET;
 
-/// The fast cell's squeeze: 131.33 mm/s, 40 mm/s from 32 N, to 80 % strain or 50 N.
+/// The fast cell's squeeze: 131.33 mm/s, 40 mm/s from 32 N (not before 6 % strain), to 80 %
+/// strain or 60 N.
 fn fast_command(thickness_mm: f64) -> SqueezeCommand {
     SqueezeCommand {
         speed_mm_s: 131.33,

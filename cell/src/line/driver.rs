@@ -15,8 +15,7 @@
 //! not run while the answer travels, so the node waits for each answer the schedule makes due
 //! ([`ProvisionalSchedule`], counted in the messages it published) and a run stays deterministic
 //! for a seed; with real devices (or `--real-time`) it never waits: an answer acts on the next
-//! sample after it arrives, as it would on hardware. A squeeze that lasts `squeeze.budget_s`
-//! releases too.
+//! sample after it arrives, as it would on hardware.
 //!
 //! A scenario's faults are decorators of the devices and of the stream, set up here per command
 //! from the fault plan ([`crate::fault`]); the commands carry none. On start the node reads the
@@ -36,7 +35,7 @@ use robots::sim::APPROACH_MM;
 use skills::decide::ProvisionalSchedule;
 use skills::pick::{self, PickPlan};
 use skills::place::{self, PlacePlan};
-use skills::squeeze::{self, SampleSink, SqueezePlan, SqueezeStart, SqueezeWatch};
+use skills::squeeze::{self, NoWatch, SampleSink, SqueezePlan, SqueezeStart, SqueezeWatch};
 use skills::SkillError;
 
 use crate::config::CellConfig;
@@ -109,11 +108,9 @@ struct Publisher<'a> {
     sent: &'a Cell<u32>,
 }
 
-/// Ends a squeeze's compression early: on the orchestrator's verdict, or at the time budget
-/// (module doc).
+/// Ends a squeeze's compression on the orchestrator's verdict (module doc).
 struct EarlyStop<'a> {
-    /// The verdicts, when the cell decides early.
-    verdicts: Option<&'a Receiver<SqueezeVerdict>>,
+    verdicts: &'a Receiver<SqueezeVerdict>,
     object_id: u64,
     attempt: u32,
     sent: &'a Cell<u32>,
@@ -122,8 +119,6 @@ struct EarlyStop<'a> {
     scheduled: u32,
     /// Wait for each due verdict (the unpaced simulator).
     lockstep: bool,
-    budget_s: Option<f64>,
-    start_s: Option<f64>,
     released: bool,
     /// A verdict could not be received (why): the squeeze goes on to its budget.
     error: Option<IpcError>,
@@ -132,9 +127,7 @@ struct EarlyStop<'a> {
 impl EarlyStop<'_> {
     /// Takes every verdict that has arrived; with `wait_for`, waits for that one's first.
     fn take_verdicts(&mut self, mut wait_for: Option<u32>) -> Result<(), IpcError> {
-        let Some(verdicts) = self.verdicts else {
-            return Ok(());
-        };
+        let verdicts = self.verdicts;
         loop {
             let verdict = match wait_for {
                 Some(_) => verdicts.recv_timeout(VERDICT_WAIT)?,
@@ -179,21 +172,15 @@ impl SqueezeWatch for EarlyStop<'_> {
         self.poll(None);
     }
 
-    fn sample(&mut self, sample: &RawSample) -> SqueezeControl {
-        let start_s = *self.start_s.get_or_insert(sample.time_s);
-        if self.budget_s.is_some_and(|b| sample.time_s - start_s >= b) {
-            return SqueezeControl::Release;
-        }
-        if self.verdicts.is_some() {
-            let mut due = None;
-            while self.scheduled < self.sent.get() {
-                self.scheduled += 1;
-                if self.schedule.due(self.scheduled as usize) {
-                    due = Some(self.scheduled);
-                }
+    fn sample(&mut self, _sample: &RawSample) -> SqueezeControl {
+        let mut due = None;
+        while self.scheduled < self.sent.get() {
+            self.scheduled += 1;
+            if self.schedule.due(self.scheduled as usize) {
+                due = Some(self.scheduled);
             }
-            self.poll(due.filter(|_| self.lockstep && !self.released));
         }
+        self.poll(due.filter(|_| self.lockstep && !self.released));
         if self.released {
             SqueezeControl::Release
         } else {
@@ -330,25 +317,27 @@ impl Node<'_> {
             profile: params.profile,
             target_strain: command.target_strain,
             force_limit_n: command.force_limit_n,
+            budget_s: params.budget_s,
             start_margin_mm: APPROACH_MM,
         };
         let lift = params.lift_while_squeezing && !self.lifted;
         let (id, attempt) = (command.object_id, command.attempt);
         let sent = Cell::new(0);
-        let mut watch = EarlyStop {
-            verdicts: params.early_decision.then_some(verdicts),
+        let mut early = params.early_decision.then(|| EarlyStop {
+            verdicts,
             object_id: id,
             attempt,
             sent: &sent,
             schedule: ProvisionalSchedule::default(),
             scheduled: 0,
             lockstep: self.setup.config.drivers.is_none() && !self.setup.real_time,
-            budget_s: params.budget_s,
-            start_s: None,
             released: false,
             error: None,
+        });
+        let watch: &mut dyn SqueezeWatch = match early.as_mut() {
+            Some(e) => e,
+            None => &mut NoWatch,
         };
-        let watch: &mut dyn SqueezeWatch = &mut watch;
         let faults = self.setup.faults.of_squeeze(id, attempt);
         // The node this one replaces already died (or hung and was killed) of this object's
         // process fault.
