@@ -64,6 +64,10 @@ pub enum KinematicsError {
     /// A motion parameter (acceleration limit) that is not positive and finite.
     #[error("invalid {what}: {value} (must be positive and finite)")]
     InvalidParameter { what: &'static str, value: f64 },
+    /// No joint trajectory within the limits goes from the state to the target (a moving
+    /// joint that cannot stop before its position limit).
+    #[error("{arm}: no joint trajectory within the limits: {message}")]
+    NoTrajectory { arm: String, message: String },
     /// No joint configuration inside the limits reaches the pose within the IK tolerances; the
     /// residual is the best any seed reached.
     #[error("pose unreachable: best residual {residual_m:.3e} m, {residual_rad:.3e} rad")]

@@ -9,6 +9,7 @@
 //!   URDF text compiled in and the manufacturers' home poses.
 //! - [`reach`]: [`check_reachable`] for a config's named poses.
 //! - [`motion`]: [`JointMove`] (synchronised trapezoidal joint moves) and [`SimArm`].
+//! - [`retarget`]: [`RetargetMove`] (a move that starts while the arm moves).
 
 pub mod arm;
 mod error;
@@ -16,6 +17,7 @@ pub mod ik;
 pub mod model;
 pub mod motion;
 pub mod reach;
+pub mod retarget;
 pub mod urdf;
 
 pub use arm::{wrap_to_pi, Arm, JointLimits, JointSpec};
@@ -26,6 +28,7 @@ pub use motion::{
     move_duration_s, JointMove, JointState, MoveReport, SimArm, DEFAULT_JOINT_ACCEL_RAD_S2,
 };
 pub use reach::{check_reachable, ReachError};
+pub use retarget::RetargetMove;
 pub use urdf::load_arm;
 
 #[cfg(test)]
