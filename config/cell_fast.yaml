@@ -36,6 +36,7 @@ squeeze:
 poses:
   pick: {position_m: [0.45, 0.0, 0.10], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
   approach_height_m: 0.15        # the arm comes down on the object from this far above
+  blend_radius_m: 0.05           # the carry leaves the lift 5 cm below its top, without stopping
   bins:
     paper:     {position_m: [0.10, 0.50, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}
     plastic:   {position_m: [-0.20, 0.45, 0.25], quat_wxyz: [0.0, 1.0, 0.0, 0.0]}

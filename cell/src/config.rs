@@ -169,6 +169,8 @@ struct SpeedChangeFile {
 struct PosesFile {
     pick: Spanned<PoseFile>,
     approach_height_m: Spanned<f64>,
+    #[serde(default)]
+    blend_radius_m: Option<Spanned<f64>>,
     bins: Spanned<BTreeMap<String, Spanned<PoseFile>>>,
 }
 
@@ -270,6 +272,9 @@ pub struct CellConfig {
     pub squeeze: SqueezeParams,
     pub base_from_pick: Isometry3<f64>,
     pub approach_height_m: f64,
+    /// `poses.blend_radius_m`: the carry to the bin leaves the lift once the TCP is this close
+    /// to the lift's top, m (0, the default: the arm stops at the top first).
+    pub blend_radius_m: f64,
     /// Bin name → TCP pose over the bin; always holds `reject`.
     pub base_from_bins: BTreeMap<String, Isometry3<f64>>,
     pub timeouts: Timeouts,
@@ -406,6 +411,16 @@ impl CellConfig {
             &APPROACH_HEIGHT_RANGE_M,
             " m",
         )?;
+        // The lift is `approach_height_m` high: a larger radius would leave it at the grasp.
+        let blend_radius_m = match &raw.poses.blend_radius_m {
+            None => 0.0,
+            Some(r) => within(
+                "poses.blend_radius_m",
+                r,
+                &(0.0..=approach_height_m),
+                " m (the lift's height at most)",
+            )?,
+        };
         let pose = |key: &str, p: &Spanned<PoseFile>| {
             to_isometry(&p.value).map_err(|m| at(&p.referenced, format!("{key}: {m}")))
         };
@@ -428,6 +443,7 @@ impl CellConfig {
             squeeze,
             base_from_pick,
             approach_height_m,
+            blend_radius_m,
             base_from_bins,
             timeouts,
             service_prefix: raw.service_prefix.value,

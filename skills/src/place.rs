@@ -6,8 +6,10 @@
 //!
 //! Classifying while transporting: [`squeeze_and_lift`] squeezes the object and starts the lift
 //! as soon as the jaws hold it (the force reaches [`LIFT_GRIP_FORCE_N`]), so that the arm rises
-//! while the squeeze measures and the decision is made; [`carry`] then takes the lifted object
-//! straight to the bin chosen meanwhile. The arm's moves are joint-space moves within the plan's
+//! while the squeeze measures and the decision is made, and returns with the lift still under
+//! way; [`carry`] then takes the object to the bin chosen meanwhile, leaving the lift without
+//! stopping once the TCP is within [`PlacePlan::blend_radius_m`] of its top
+//! ([`RobotArm::blend_move_to_pose`]). The arm's moves are joint-space moves within the plan's
 //! [`MotionLimits`] (each joint also within its URDF velocity limit).
 
 use nalgebra::Isometry3;
@@ -25,6 +27,9 @@ pub const LIFT_GRIP_FORCE_N: f64 = 5.0;
 pub struct PlacePlan {
     /// Straight up from the grasp before moving to the bin, m.
     pub lift_height_m: f64,
+    /// The carry leaves the lift once the TCP is this close to the lift's top, m (0: the arm
+    /// stops at the top first).
+    pub blend_radius_m: f64,
     pub motion: MotionLimits,
 }
 
@@ -36,18 +41,21 @@ pub fn place(
     base_from_bin: &Isometry3<f64>,
 ) -> Result<f64, SkillError> {
     let lifted = plan.lifted(arm.tcp_pose()?);
-    let lift_s = arm.move_to_pose(&lifted, &plan.motion)?.duration_s;
-    Ok(lift_s + carry(arm, gripper, plan, base_from_bin)?)
+    arm.start_move_to_pose(&lifted, &plan.motion)?;
+    carry(arm, gripper, plan, base_from_bin)
 }
 
-/// Moves the (lifted) object over `base_from_bin` and opens.
+/// Moves the object over `base_from_bin` (out of the lift under way, if one is: see the module
+/// doc) and opens.
 pub fn carry(
     arm: &mut dyn RobotArm,
     gripper: &mut dyn Gripper,
     plan: &PlacePlan,
     base_from_bin: &Isometry3<f64>,
 ) -> Result<f64, SkillError> {
-    let carry_s = arm.move_to_pose(base_from_bin, &plan.motion)?.duration_s;
+    let carry_s = arm
+        .blend_move_to_pose(base_from_bin, plan.blend_radius_m, &plan.motion)?
+        .duration_s;
     let open_s = gripper.open()?.duration_s;
     Ok(carry_s + open_s)
 }
@@ -65,24 +73,15 @@ impl PlacePlan {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SqueezeLift {
     pub squeeze: SqueezeReport,
-    /// When the lift started (s from the squeeze's start) and how long it took.
+    /// When the lift started, s from the squeeze's start.
     pub lift_started_s: f64,
-    pub lift_s: f64,
-}
-
-impl SqueezeLift {
-    /// Seconds from the squeeze's start until both the squeeze and the lift are done.
-    pub fn duration_s(&self) -> f64 {
-        self.squeeze
-            .duration_s
-            .max(self.lift_started_s + self.lift_s)
-    }
 }
 
 /// Squeezes the object (streamed to `sink`, every sample shown to `watch` too) and lifts it
 /// meanwhile: the lift to [`PlacePlan::lift_height_m`] above the grasp starts at the first
-/// sample whose force reaches [`LIFT_GRIP_FORCE_N`] (or after the squeeze, if none does), and
-/// both are done when this returns.
+/// sample whose force reaches [`LIFT_GRIP_FORCE_N`] (or after the squeeze, if none does). It
+/// returns when the squeeze is done, with the lift under way (the arm's next command waits for
+/// it, or [`carry`] blends out of it).
 pub fn squeeze_and_lift(
     arm: &mut dyn RobotArm,
     gripper: &mut dyn Gripper,
@@ -115,12 +114,9 @@ pub fn squeeze_and_lift(
             squeeze.duration_s
         }
     };
-    // The default (blocking) arms are done already: their lift took the time it took.
-    let lift_s = arm.finish_move()?.map_or(0.0, |m| m.duration_s);
     Ok(SqueezeLift {
         squeeze,
         lift_started_s,
-        lift_s,
     })
 }
 
@@ -180,8 +176,10 @@ mod tests {
         assert_eq!(c.held(), None);
     }
 
-    #[test]
-    fn the_arm_lifts_while_the_gripper_squeezes_then_carries_to_the_bin() {
+    /// Squeezes a steel can at 80 mm/s to 10 % strain lifting it meanwhile, carries it to the
+    /// metal bin with `blend_radius_m`: (squeeze and lift, seconds from the squeeze's start
+    /// until over the bin).
+    fn squeeze_lift_carry(blend_radius_m: f64) -> (SqueezeLift, f64) {
         use crate::squeeze::{EstimatorSink, NoWatch};
         use crate::test_cell::squeeze_plan;
         use robots::device::CellClock;
@@ -190,35 +188,47 @@ mod tests {
         let object = c.conveyor.next_object().unwrap().unwrap();
         approach(&mut c.arm, &mut c.gripper, &plan, &object).unwrap();
         grasp(&mut c.gripper, &plan, &object).unwrap();
-        let grasp_z = c.arm.tcp_pose().unwrap().translation.vector.z;
         let t0 = c.clock.now_s();
         let mut sink = EstimatorSink::new();
+        let place = PlacePlan {
+            blend_radius_m,
+            ..PLACE
+        };
+        // Over before the lift is (as a squeeze decided early is).
+        let short = SqueezePlan {
+            target_strain: 0.1,
+            ..squeeze_plan(80.0)
+        };
         let done = squeeze_and_lift(
             &mut c.arm,
             &mut c.gripper,
-            (&squeeze_plan(80.0), &PLACE),
+            (&short, &place),
             &object,
             &mut sink,
             &mut NoWatch,
         )
         .unwrap();
-        // The lift began at the grip, part-way into the squeeze, and ran alongside it: the
-        // clock advanced by the longer of the two, not by their sum.
+        // The lift began at the grip, part-way into the squeeze, and is still under way when
+        // the squeeze is over: the clock stands at the squeeze's end.
         assert!(done.lift_started_s > 0.0 && done.lift_started_s < done.squeeze.duration_s);
         let elapsed = c.clock.now_s() - t0;
-        assert!(
-            (elapsed - done.duration_s()).abs() < 1e-9,
-            "{elapsed} {done:?}"
-        );
-        assert!(
-            elapsed < done.squeeze.duration_s + done.lift_s - 0.1,
-            "{done:?}"
-        );
-        let z = c.arm.tcp_pose().unwrap().translation.vector.z;
-        assert!((z - grasp_z - PLACE.lift_height_m).abs() < 1e-3);
+        assert!((elapsed - done.squeeze.duration_s).abs() < 1e-9, "{elapsed} {done:?}");
         sink.finish().unwrap();
-        carry(&mut c.arm, &mut c.gripper, &PLACE, &bin("metal")).unwrap();
+        carry(&mut c.arm, &mut c.gripper, &place, &bin("metal")).unwrap();
         assert_eq!(c.landings().last().unwrap().place, "metal");
+        (done, c.landings().last().unwrap().time_s - t0)
+    }
+
+    #[test]
+    fn the_arm_lifts_while_the_gripper_squeezes_then_carries_to_the_bin() {
+        let (_, stop_and_go_s) = squeeze_lift_carry(0.0);
+        // Leaving the lift 5 cm below its top instead of stopping there.
+        let (done, blended_s) = squeeze_lift_carry(0.05);
+        assert!(done.squeeze.duration_s < 0.5, "{done:?}");
+        assert!(
+            blended_s < stop_and_go_s - 0.1,
+            "{blended_s} {stop_and_go_s}"
+        );
     }
 
     #[test]

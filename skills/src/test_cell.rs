@@ -79,6 +79,7 @@ pub fn pick_plan(device: Device) -> PickPlan {
 
 pub const PLACE: PlacePlan = PlacePlan {
     lift_height_m: 0.15,
+    blend_radius_m: 0.0,
     motion: MotionLimits::DEFAULT,
 };
 

@@ -75,6 +75,7 @@ pub fn plans(config: &CellConfig) -> (PickPlan, PlacePlan) {
     };
     let place = PlacePlan {
         lift_height_m: config.approach_height_m,
+        blend_radius_m: config.blend_radius_m,
         motion: MotionLimits::DEFAULT,
     };
     (pick, place)
@@ -370,7 +371,7 @@ impl Node<'_> {
             let plans = (&plan, &self.place);
             let arm = &mut *self.cell.arm;
             place::squeeze_and_lift(arm, &mut gripper, plans, &object, &mut stream, watch)
-                .map(|done| done.duration_s())
+                .map(|done| done.squeeze.duration_s)
         } else {
             squeeze::squeeze_watched(&mut gripper, &plan, &object, &mut stream, watch)
                 .map(|report| report.duration_s)

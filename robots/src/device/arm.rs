@@ -6,7 +6,8 @@
 //!   waits, so a protective stop is an error, never a silent wait. A pose move may also be
 //!   started and finished apart ([`RobotArm::start_move_to_pose`], [`RobotArm::finish_move`]),
 //!   so that the arm moves while another device works (the gripper squeezes while the arm
-//!   lifts).
+//!   lifts), and a move may leave the one under way without stopping
+//!   ([`RobotArm::blend_move_to_pose`]: the lift blends into the carry to the bin).
 //! - [`JointState`]: joint positions and velocities at one instant.
 //!
 //! Frames: every pose is `base_from_tcp`, the TCP (the gripper's tool frame) in the arm's base
@@ -121,6 +122,23 @@ pub trait RobotArm {
     fn finish_move(&mut self) -> Result<Option<MoveReport>, DeviceError> {
         Ok(None)
     }
+    /// Moves the TCP to `base_from_tcp` out of the move under way without stopping, and waits
+    /// until there: the arm follows that move until its TCP is within `blend_radius_m` of the
+    /// move's target, then leaves it for `base_from_tcp` with the joint velocities it has
+    /// (within `limits` and each joint's position limits), as a UR `movej` with a blend radius
+    /// does. With no move under way (or a radius of 0, or an arm that cannot blend: the
+    /// default) the move under way is finished first. The report's duration counts from this
+    /// call.
+    fn blend_move_to_pose(
+        &mut self,
+        base_from_tcp: &Isometry3<f64>,
+        blend_radius_m: f64,
+        limits: &MotionLimits,
+    ) -> Result<MoveReport, DeviceError> {
+        let _ = blend_radius_m;
+        self.finish_move()?;
+        self.move_to_pose(base_from_tcp, limits)
+    }
 }
 
 impl<T: RobotArm + ?Sized> RobotArm for &mut T {
@@ -162,6 +180,14 @@ impl<T: RobotArm + ?Sized> RobotArm for &mut T {
     }
     fn finish_move(&mut self) -> Result<Option<MoveReport>, DeviceError> {
         (**self).finish_move()
+    }
+    fn blend_move_to_pose(
+        &mut self,
+        base_from_tcp: &Isometry3<f64>,
+        blend_radius_m: f64,
+        limits: &MotionLimits,
+    ) -> Result<MoveReport, DeviceError> {
+        (**self).blend_move_to_pose(base_from_tcp, blend_radius_m, limits)
     }
 }
 

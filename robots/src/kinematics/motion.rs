@@ -242,6 +242,14 @@ impl SimArm {
         }
     }
 
+    /// Puts the arm at `joints_rad` (inside the limits), where a move planned elsewhere (a
+    /// [`super::RetargetMove`]) ends; the time does not change.
+    pub fn set_joints(&mut self, joints_rad: &[f64]) -> Result<(), KinematicsError> {
+        self.arm.check_within_limits(joints_rad)?;
+        self.joints_rad = joints_rad.to_vec();
+        Ok(())
+    }
+
     /// Simulated time since creation.
     pub fn time_s(&self) -> f64 {
         self.time_s

@@ -25,7 +25,7 @@ use crate::device::clock::CellClock;
 use crate::device::conveyor::{ObjectInfo, ObjectSource};
 use crate::device::gripper::{Gripper, JawMove, SqueezeCommand, SqueezeControl, SqueezeReport};
 use crate::device::{Device, DeviceError, RawSample};
-use crate::kinematics::{Arm, KinematicsError, SimArm};
+use crate::kinematics::{Arm, JointMove, KinematicsError, RetargetMove, SimArm};
 
 use super::clock::{Pacing, SimClock};
 use super::gripper::SimGripper;
@@ -181,37 +181,107 @@ pub fn kinematics_error(device: &str, e: KinematicsError) -> DeviceError {
 /// The simulated arm: joint-space moves on the URDF chain at the limits' speed and
 /// acceleration (capped by each joint's published velocity limit), IK for pose moves. A move
 /// started with [`RobotArm::start_move_to_pose`] runs on the world's clock while other devices
-/// advance it: it ends at its start time plus its duration (the TCP is at the target from
-/// then on), and waiting for it advances the clock only to there.
+/// advance it: the arm's joints at any time follow it ([`Motion`]), the TCP pose the world
+/// knows is the target's once the move is waited for, and waiting advances the clock only to
+/// its end. [`RobotArm::blend_move_to_pose`] leaves such a move within the blend radius of its
+/// target for the next ([`RetargetMove`], from the joint velocities at that instant).
 #[derive(Debug)]
 pub struct SimArmDevice {
     name: String,
     arm: SimArm,
     world: Shared,
-    /// The move under way: when it ends (world time) and its report.
-    moving: Option<(f64, MoveReport)>,
+    /// The move under way.
+    moving: Option<Motion>,
 }
 
+/// A move under way: its pieces on the world's clock and its report.
+#[derive(Debug)]
+struct Motion {
+    /// (start time, piece) in time order; each piece runs from its start until the next's.
+    pieces: Vec<(f64, Piece)>,
+    /// When the last piece ends (at rest at the target).
+    end_s: f64,
+    report: MoveReport,
+}
+
+#[derive(Debug)]
+enum Piece {
+    /// From rest.
+    Line(JointMove),
+    /// Out of the piece before, from its joint velocities.
+    Blend(RetargetMove),
+}
+
+impl Piece {
+    fn duration_s(&self) -> f64 {
+        match self {
+            Piece::Line(m) => m.duration_s(),
+            Piece::Blend(m) => m.duration_s(),
+        }
+    }
+
+    fn sample(&self, t_s: f64) -> JointState {
+        match self {
+            Piece::Line(m) => m.sample(t_s),
+            Piece::Blend(m) => m.sample(t_s),
+        }
+    }
+}
+
+impl Motion {
+    /// The joint state at world time `t_s`.
+    fn state_at(&self, t_s: f64) -> Option<JointState> {
+        let (start_s, piece) = self
+            .pieces
+            .iter()
+            .rev()
+            .find(|(start_s, _)| *start_s <= t_s)
+            .or(self.pieces.first())?;
+        Some(piece.sample(t_s - start_s))
+    }
+}
+
+/// Time step of the search for the blend point along a move, s.
+const BLEND_SEARCH_DT_S: f64 = 0.004;
+
 impl SimArmDevice {
-    fn finish(&mut self, report: crate::kinematics::MoveReport) -> Result<MoveReport, DeviceError> {
-        let report = self.started(report)?;
+    fn now_s(&self) -> f64 {
+        self.world.borrow().clock.now_s()
+    }
+
+    /// Puts `piece` under way from now (the arm is at rest: any move before is finished).
+    fn started(&mut self, piece: JointMove) -> Result<MoveReport, DeviceError> {
         self.finish_move()?;
+        let now_s = self.now_s();
+        let report = MoveReport {
+            duration_s: piece.duration_s(),
+            joints_rad: self.arm.joints_rad().to_vec(),
+        };
+        self.moving = Some(Motion {
+            end_s: now_s + piece.duration_s(),
+            pieces: vec![(now_s, Piece::Line(piece))],
+            report: report.clone(),
+        });
         Ok(report)
     }
 
-    /// Puts a planned move under way from now.
-    fn started(
-        &mut self,
-        report: crate::kinematics::MoveReport,
-    ) -> Result<MoveReport, DeviceError> {
-        self.finish_move()?;
-        let report = MoveReport {
-            duration_s: report.duration_s(),
-            joints_rad: self.arm.joints_rad().to_vec(),
-        };
-        let end_s = self.world.borrow().clock.now_s() + report.duration_s;
-        self.moving = Some((end_s, report.clone()));
-        Ok(report)
+    fn check_pose(&self, base_from_tcp: &Isometry3<f64>) -> Result<(), DeviceError> {
+        let finite = base_from_tcp
+            .translation
+            .vector
+            .iter()
+            .all(|v| v.is_finite())
+            && base_from_tcp.rotation.coords.iter().all(|v| v.is_finite());
+        if finite {
+            Ok(())
+        } else {
+            Err(DeviceError::invalid(
+                &self.name,
+                "base_from_tcp",
+                f64::NAN,
+                "pose must be finite",
+            ))
+        }
     }
 
     /// IK from the current joints and a move there within `limits` (not yet under way).
@@ -219,22 +289,9 @@ impl SimArmDevice {
         &mut self,
         base_from_tcp: &Isometry3<f64>,
         limits: &MotionLimits,
-    ) -> Result<crate::kinematics::MoveReport, DeviceError> {
+    ) -> Result<JointMove, DeviceError> {
         limits.validate(&self.name)?;
-        let finite = base_from_tcp
-            .translation
-            .vector
-            .iter()
-            .all(|v| v.is_finite())
-            && base_from_tcp.rotation.coords.iter().all(|v| v.is_finite());
-        if !finite {
-            return Err(DeviceError::invalid(
-                &self.name,
-                "base_from_tcp",
-                f64::NAN,
-                "pose must be finite",
-            ));
-        }
+        self.check_pose(base_from_tcp)?;
         self.finish_move()?;
         let solution = self
             .arm
@@ -247,7 +304,90 @@ impl SimArmDevice {
                 limits.joint_speed_rad_s,
                 limits.joint_accel_rad_s2,
             )
+            .map(|report| report.joint_move)
             .map_err(|e| kinematics_error(&self.name, e))
+    }
+
+    /// The first time from now on at which the move under way has its TCP within
+    /// `radius_m` of its target (its end if it never does before; now if it has ended).
+    fn blend_time_s(&self, motion: &Motion, radius_m: f64) -> Result<f64, DeviceError> {
+        let kinematics = |e| kinematics_error(&self.name, e);
+        let target = self.arm.base_from_tcp().map_err(kinematics)?;
+        let mut t_s = self.now_s();
+        while t_s < motion.end_s {
+            let Some(state) = motion.state_at(t_s) else {
+                break;
+            };
+            let tcp = self.arm.arm().fk_tcp(&state.positions_rad).map_err(kinematics)?;
+            if (tcp.translation.vector - target.translation.vector).norm() <= radius_m {
+                return Ok(t_s);
+            }
+            t_s += BLEND_SEARCH_DT_S;
+        }
+        Ok(t_s.min(motion.end_s).max(self.now_s()))
+    }
+
+    /// [`RobotArm::blend_move_to_pose`] without the wait: the blended move is left under way.
+    fn blend(
+        &mut self,
+        base_from_tcp: &Isometry3<f64>,
+        blend_radius_m: f64,
+        limits: &MotionLimits,
+    ) -> Result<MoveReport, DeviceError> {
+        if !(blend_radius_m.is_finite() && blend_radius_m >= 0.0) {
+            return Err(DeviceError::invalid(
+                &self.name,
+                "blend_radius_m",
+                blend_radius_m,
+                "must be finite and >= 0",
+            ));
+        }
+        let under_way = self.moving.as_ref().filter(|_| blend_radius_m > 0.0);
+        let Some(motion) = under_way else {
+            let planned = self.plan_to_pose(base_from_tcp, limits)?;
+            return self.started(planned);
+        };
+        limits.validate(&self.name)?;
+        self.check_pose(base_from_tcp)?;
+        let kinematics = |e| kinematics_error(&self.name, e);
+        let blend_s = self.blend_time_s(motion, blend_radius_m)?;
+        let Some(state) = motion.state_at(blend_s) else {
+            let planned = self.plan_to_pose(base_from_tcp, limits)?;
+            return self.started(planned);
+        };
+        // Solved from where the move under way was going (the arm's joints are its target).
+        let solution = self
+            .arm
+            .arm()
+            .ik(base_from_tcp, self.arm.joints_rad())
+            .map_err(kinematics)?;
+        let (to_rad, cap, accel) = (
+            &solution.joints_rad,
+            limits.joint_speed_rad_s,
+            limits.joint_accel_rad_s2,
+        );
+        // At rest there (the move under way has ended): a straight line, as from rest.
+        let piece = if state.velocities_rad_s.iter().all(|v| *v == 0.0) {
+            JointMove::plan_capped(self.arm.arm(), &state.positions_rad, to_rad, cap, accel)
+                .map(Piece::Line)
+        } else {
+            RetargetMove::plan(self.arm.arm(), &state, to_rad, cap, accel).map(Piece::Blend)
+        }
+        .map_err(kinematics)?;
+        // Planned: from here on the move under way changes (on an error above it runs on).
+        self.arm.set_joints(to_rad).map_err(kinematics)?;
+        let end_s = blend_s + piece.duration_s();
+        let report = MoveReport {
+            duration_s: end_s - self.now_s(),
+            joints_rad: solution.joints_rad.clone(),
+        };
+        if let Some(motion) = self.moving.as_mut() {
+            motion.pieces.retain(|(start_s, _)| *start_s <= blend_s);
+            motion.pieces.push((blend_s, piece));
+            motion.end_s = end_s;
+            motion.report = report.clone();
+        }
+        Ok(report)
     }
 }
 
@@ -277,7 +417,7 @@ impl RobotArm for SimArmDevice {
     ) -> Result<MoveReport, DeviceError> {
         limits.validate(&self.name)?;
         self.finish_move()?;
-        let report = self
+        let planned = self
             .arm
             .move_joints_capped(
                 target_rad,
@@ -285,7 +425,9 @@ impl RobotArm for SimArmDevice {
                 limits.joint_accel_rad_s2,
             )
             .map_err(|e| kinematics_error(&self.name, e))?;
-        self.finish(report)
+        let report = self.started(planned.joint_move)?;
+        self.finish_move()?;
+        Ok(report)
     }
 
     fn move_to_pose(
@@ -293,8 +435,10 @@ impl RobotArm for SimArmDevice {
         base_from_tcp: &Isometry3<f64>,
         limits: &MotionLimits,
     ) -> Result<MoveReport, DeviceError> {
-        let report = self.plan_to_pose(base_from_tcp, limits)?;
-        self.finish(report)
+        let planned = self.plan_to_pose(base_from_tcp, limits)?;
+        let report = self.started(planned)?;
+        self.finish_move()?;
+        Ok(report)
     }
 
     fn stop(&mut self) -> Result<(), DeviceError> {
@@ -307,12 +451,12 @@ impl RobotArm for SimArmDevice {
         base_from_tcp: &Isometry3<f64>,
         limits: &MotionLimits,
     ) -> Result<(), DeviceError> {
-        let report = self.plan_to_pose(base_from_tcp, limits)?;
-        self.started(report).map(drop)
+        let planned = self.plan_to_pose(base_from_tcp, limits)?;
+        self.started(planned).map(drop)
     }
 
     fn finish_move(&mut self) -> Result<Option<MoveReport>, DeviceError> {
-        let Some((end_s, report)) = self.moving.take() else {
+        let Some(motion) = self.moving.take() else {
             return Ok(None);
         };
         let pose = self
@@ -321,9 +465,20 @@ impl RobotArm for SimArmDevice {
             .map_err(|e| kinematics_error(&self.name, e))?;
         let mut world = self.world.borrow_mut();
         world.base_from_tcp = pose;
-        world.clock.advance_to(end_s);
+        world.clock.advance_to(motion.end_s);
         world.clock.pace();
-        Ok(Some(report))
+        Ok(Some(motion.report))
+    }
+
+    fn blend_move_to_pose(
+        &mut self,
+        base_from_tcp: &Isometry3<f64>,
+        blend_radius_m: f64,
+        limits: &MotionLimits,
+    ) -> Result<MoveReport, DeviceError> {
+        let report = self.blend(base_from_tcp, blend_radius_m, limits)?;
+        self.finish_move()?;
+        Ok(report)
     }
 }
 
@@ -476,6 +631,107 @@ mod tests {
             places: vec![("metal".into(), down(0.10, -0.50, 0.25))],
             pacing: Pacing::AsFastAsPossible,
         }
+    }
+
+    /// What a lift from the pick that blends into the move to `bin` did, sampled every 2 ms.
+    struct Blended {
+        /// From the lift's start until at rest over the bin, s.
+        duration_s: f64,
+        /// The lowest TCP height once the arm left the lift, m.
+        lowest_after_blend_m: f64,
+        /// Largest joint speed / velocity limit, and largest |dv/dt| / acceleration limit.
+        speed_ratio: f64,
+        accel_ratio: f64,
+        end: Isometry3<f64>,
+    }
+
+    fn lift_then_blend(device: Device, bin: &Isometry3<f64>, radius_m: f64) -> Blended {
+        let limits = MotionLimits::DEFAULT;
+        let mut cell = SimCell::new(setup(device, &["steel_can"])).unwrap();
+        cell.arm.move_to_pose(&down(0.45, 0.0, 0.10), &limits).unwrap();
+        let t0_s = cell.clock.now_s();
+        cell.arm
+            .start_move_to_pose(&down(0.45, 0.0, 0.25), &limits)
+            .unwrap();
+        cell.arm.blend(bin, radius_m, &limits).unwrap();
+        let motion = cell.arm.moving.as_ref().unwrap();
+        let arm = cell.arm.arm.arm().clone();
+        let blend_s = motion.pieces.last().unwrap().0;
+        let dt_s = 0.002;
+        let mut previous = motion.state_at(t0_s).unwrap();
+        let (mut speed_ratio, mut accel_ratio, mut lowest) = (0.0_f64, 0.0_f64, f64::INFINITY);
+        let mut t_s = t0_s + dt_s;
+        while t_s <= motion.end_s + dt_s {
+            let state = motion.state_at(t_s).unwrap();
+            for (j, joint) in arm.joints().iter().enumerate() {
+                let v = state.velocities_rad_s[j];
+                speed_ratio = speed_ratio.max(v.abs() / joint.velocity_limit_rad_s);
+                let a = (v - previous.velocities_rad_s[j]).abs() / dt_s;
+                accel_ratio = accel_ratio.max(a / limits.joint_accel_rad_s2);
+            }
+            if t_s >= blend_s {
+                let z = arm.fk_tcp(&state.positions_rad).unwrap().translation.vector.z;
+                lowest = lowest.min(z);
+            }
+            previous = state;
+            t_s += dt_s;
+        }
+        cell.arm.finish_move().unwrap();
+        Blended {
+            duration_s: cell.clock.now_s() - t0_s,
+            lowest_after_blend_m: lowest,
+            speed_ratio,
+            accel_ratio,
+            end: cell.arm.tcp_pose().unwrap(),
+        }
+    }
+
+    #[test]
+    fn a_lift_blends_into_the_carry_without_stopping_within_the_limits() {
+        for device in [Device::Robotiq2F85, Device::OnRobotRg6] {
+            for bin in [down(0.10, -0.50, 0.25), down(-0.20, 0.45, 0.25)] {
+                let stop_and_go = lift_then_blend(device, &bin, 0.0);
+                let blended = lift_then_blend(device, &bin, 0.05);
+                let (a, b) = (stop_and_go.duration_s, blended.duration_s);
+                assert!(b < a - 0.1, "{device:?}: blended {b:.3} s, stop and go {a:.3} s");
+                for run in [&stop_and_go, &blended] {
+                    let off = (run.end.translation.vector - bin.translation.vector).norm();
+                    assert!(off < 1e-4, "{off}");
+                    assert!(run.speed_ratio <= 1.0 + 1e-9, "{}", run.speed_ratio);
+                    // Finite differences across a piece boundary: 1 % slack.
+                    assert!(run.accel_ratio <= 1.01, "{}", run.accel_ratio);
+                }
+                // It leaves the lift within 5 cm of its top (z 0.25 m) and does not sink
+                // towards the belt on the way (the bins are as high as the lift's top).
+                let lowest = blended.lowest_after_blend_m;
+                assert!(lowest > 0.25 - 0.05 - 0.005, "{device:?}: {lowest:.4} m");
+            }
+        }
+    }
+
+    #[test]
+    fn a_blend_that_cannot_be_planned_leaves_the_move_under_way() {
+        let limits = MotionLimits::DEFAULT;
+        let mut cell = SimCell::new(setup(Device::Robotiq2F85, &["steel_can"])).unwrap();
+        let lifted = down(0.45, 0.0, 0.25);
+        cell.arm.start_move_to_pose(&lifted, &limits).unwrap();
+        let far = down(4.0, 0.0, 0.25);
+        assert!(matches!(
+            cell.arm.blend_move_to_pose(&far, 0.05, &limits),
+            Err(DeviceError::Unreachable { .. })
+        ));
+        assert!(matches!(
+            cell.arm.blend_move_to_pose(&lifted, f64::NAN, &limits),
+            Err(DeviceError::InvalidCommand { field: "blend_radius_m", .. })
+        ));
+        let reached = cell.arm.tcp_pose().unwrap();
+        assert!((reached.translation.vector - lifted.translation.vector).norm() < 1e-4);
+        // With nothing under way a blended move is a move.
+        let bin = down(0.10, -0.50, 0.25);
+        let report = cell.arm.blend_move_to_pose(&bin, 0.05, &limits).unwrap();
+        assert!(report.duration_s > 0.1);
+        let reached = cell.arm.tcp_pose().unwrap();
+        assert!((reached.translation.vector - bin.translation.vector).norm() < 1e-4);
     }
 
     fn pick_pose(info: &ObjectInfo) -> Isometry3<f64> {
