@@ -607,6 +607,7 @@ mod tests {
             (None, Some(32.0), Some(0.06), 40.0)
         );
         assert!(s.lift_while_squeezing && s.early_decision);
+        assert_eq!(fast.blend_radius_m, 0.05);
         assert_eq!(fast.policy, "policies/recycling_fast.yaml");
         let policy = Policy::from_yaml_str(FAST_POLICY).unwrap();
         assert_eq!(fast.policy_warnings(&policy), Vec::<String>::new());
@@ -982,6 +983,28 @@ mod tests {
         );
         let config = CellConfig::from_yaml_str(&budget, "cell.yaml").unwrap();
         assert_eq!(config.squeeze.budget_s, Some(30.0));
+        // The blend radius: none by default, at most the lift's height (0.15 m here).
+        assert_eq!(config.blend_radius_m, 0.0);
+        for (radius, ok) in [("0.15", true), ("0.2", false), ("-0.01", false)] {
+            let with = replace(
+                GEN3,
+                "approach_height_m: 0.15",
+                &format!("approach_height_m: 0.15\n  blend_radius_m: {radius}"),
+            );
+            match CellConfig::from_yaml_str(&with, "cell.yaml") {
+                Ok(c) => assert!(ok && c.blend_radius_m == 0.15, "{radius}"),
+                Err(err) => {
+                    assert!(!ok, "{radius}: {err}");
+                    let at = format!("blend_radius_m: {radius}");
+                    assert_eq!(err.line, line_of(&with, &at), "{err}");
+                    assert!(
+                        err.message.contains("poses.blend_radius_m")
+                            && err.message.contains("[0, 0.15] m"),
+                        "{err}"
+                    );
+                }
+            }
+        }
         let bad = replace(GEN3, "[0.45, 0.0, 0.10]", "[1e300, 0.0, 0.10]");
         let err = CellConfig::from_yaml_str(&bad, "cell.yaml").unwrap_err();
         assert!(err.message.contains("[-5, 5] m"), "{err}");

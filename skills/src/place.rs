@@ -212,7 +212,10 @@ mod tests {
         // the squeeze is over: the clock stands at the squeeze's end.
         assert!(done.lift_started_s > 0.0 && done.lift_started_s < done.squeeze.duration_s);
         let elapsed = c.clock.now_s() - t0;
-        assert!((elapsed - done.squeeze.duration_s).abs() < 1e-9, "{elapsed} {done:?}");
+        assert!(
+            (elapsed - done.squeeze.duration_s).abs() < 1e-9,
+            "{elapsed} {done:?}"
+        );
         sink.finish().unwrap();
         carry(&mut c.arm, &mut c.gripper, &place, &bin("metal")).unwrap();
         assert_eq!(c.landings().last().unwrap().place, "metal");

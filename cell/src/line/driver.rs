@@ -507,3 +507,21 @@ pub fn run(setup: DriverSetup) -> anyhow::Result<()> {
         results.send(result)?;
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_place_plan_blends_as_the_config_says() {
+        let fast = include_str!("../../../config/cell_fast.yaml");
+        let config = CellConfig::from_yaml_str(fast, "config/cell_fast.yaml").unwrap();
+        let (pick, place) = plans(&config);
+        assert_eq!(place.blend_radius_m, 0.05);
+        assert_eq!(place.lift_height_m, pick.approach_height_m);
+        let study = include_str!("../../../config/cell.yaml");
+        let config = CellConfig::from_yaml_str(study, "config/cell.yaml").unwrap();
+        assert_eq!(plans(&config).1.blend_radius_m, 0.0);
+    }
+}

@@ -435,6 +435,61 @@ pub fn arm(a: &mut dyn RobotArm, case: &ArmCase) -> Checked {
         || format!("{error_m:.2e} m, {error_rad:.2e} rad off"),
     )?;
     must(a.stop(), d, "stop at rest")?;
+    must(a.move_joints(&case.home_rad, &limits), d, "move home")?;
+
+    // A move that blends out of the one under way ends at its own target, at rest; one that
+    // cannot be made is refused and the move under way still ends at its target.
+    let home_pose = must(a.tcp_pose(), d, "tcp pose at home")?;
+    let off_m = |a: &mut dyn RobotArm, to: &Isometry3<f64>| -> Result<f64, Violation> {
+        let pose = must(a.tcp_pose(), d, "tcp pose")?;
+        Ok((pose.translation.vector - to.translation.vector).norm())
+    };
+    must(
+        a.start_move_to_pose(&case.reachable, &limits),
+        d,
+        "start a pose move",
+    )?;
+    let blended = must(
+        a.blend_move_to_pose(&home_pose, 0.05, &limits),
+        d,
+        "blend into a move back",
+    )?;
+    let error_m = off_m(a, &home_pose)?;
+    ensure(
+        error_m <= POSE_TOLERANCE_M && blended.duration_s > 0.0,
+        d,
+        "a blended move reaches its pose",
+        || format!("{error_m:.2e} m off after {} s", blended.duration_s),
+    )?;
+    must(
+        a.start_move_to_pose(&case.reachable, &limits),
+        d,
+        "start a pose move",
+    )?;
+    match a.blend_move_to_pose(&case.unreachable, 0.05, &limits) {
+        Err(DeviceError::Unreachable { .. }) => {}
+        other => {
+            return Err(violation(
+                d,
+                "an unreachable blend target is refused",
+                format!("got {other:?}"),
+            ))
+        }
+    }
+    let error_m = off_m(a, &case.reachable)?;
+    ensure(
+        error_m <= POSE_TOLERANCE_M,
+        d,
+        "a refused blend leaves the move under way to its target",
+        || format!("{error_m:.2e} m off"),
+    )?;
+    let state = must(a.joint_state(), d, "joint state")?;
+    ensure(
+        state.velocities_rad_s.iter().all(|v| v.abs() < 1e-3),
+        d,
+        "at rest after a blended move",
+        || format!("{:?}", state.velocities_rad_s),
+    )?;
     must(
         a.move_joints(&case.home_rad, &limits),
         d,

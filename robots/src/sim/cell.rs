@@ -318,7 +318,11 @@ impl SimArmDevice {
             let Some(state) = motion.state_at(t_s) else {
                 break;
             };
-            let tcp = self.arm.arm().fk_tcp(&state.positions_rad).map_err(kinematics)?;
+            let tcp = self
+                .arm
+                .arm()
+                .fk_tcp(&state.positions_rad)
+                .map_err(kinematics)?;
             if (tcp.translation.vector - target.translation.vector).norm() <= radius_m {
                 return Ok(t_s);
             }
@@ -648,7 +652,9 @@ mod tests {
     fn lift_then_blend(device: Device, bin: &Isometry3<f64>, radius_m: f64) -> Blended {
         let limits = MotionLimits::DEFAULT;
         let mut cell = SimCell::new(setup(device, &["steel_can"])).unwrap();
-        cell.arm.move_to_pose(&down(0.45, 0.0, 0.10), &limits).unwrap();
+        cell.arm
+            .move_to_pose(&down(0.45, 0.0, 0.10), &limits)
+            .unwrap();
         let t0_s = cell.clock.now_s();
         cell.arm
             .start_move_to_pose(&down(0.45, 0.0, 0.25), &limits)
@@ -670,7 +676,12 @@ mod tests {
                 accel_ratio = accel_ratio.max(a / limits.joint_accel_rad_s2);
             }
             if t_s >= blend_s {
-                let z = arm.fk_tcp(&state.positions_rad).unwrap().translation.vector.z;
+                let z = arm
+                    .fk_tcp(&state.positions_rad)
+                    .unwrap()
+                    .translation
+                    .vector
+                    .z;
                 lowest = lowest.min(z);
             }
             previous = state;
@@ -693,7 +704,10 @@ mod tests {
                 let stop_and_go = lift_then_blend(device, &bin, 0.0);
                 let blended = lift_then_blend(device, &bin, 0.05);
                 let (a, b) = (stop_and_go.duration_s, blended.duration_s);
-                assert!(b < a - 0.1, "{device:?}: blended {b:.3} s, stop and go {a:.3} s");
+                assert!(
+                    b < a - 0.1,
+                    "{device:?}: blended {b:.3} s, stop and go {a:.3} s"
+                );
                 for run in [&stop_and_go, &blended] {
                     let off = (run.end.translation.vector - bin.translation.vector).norm();
                     assert!(off < 1e-4, "{off}");
@@ -722,7 +736,10 @@ mod tests {
         ));
         assert!(matches!(
             cell.arm.blend_move_to_pose(&lifted, f64::NAN, &limits),
-            Err(DeviceError::InvalidCommand { field: "blend_radius_m", .. })
+            Err(DeviceError::InvalidCommand {
+                field: "blend_radius_m",
+                ..
+            })
         ));
         let reached = cell.arm.tcp_pose().unwrap();
         assert!((reached.translation.vector - lifted.translation.vector).norm() < 1e-4);
