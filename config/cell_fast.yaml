@@ -17,17 +17,19 @@ policy: ../policies/recycling_fast.yaml  # the default classes, made for this sq
 squeeze:
   speed_mm_s: 131.33             # the 2F-85's fastest (100 %) ...
   speed_changes:                 # ... then 40 mm/s once the force reaches 32 N (re-commanded),
-    # but not before 6 % strain: the stress drops by eta x the change in rate
-    - {at_force_n: 32, not_before_strain: 0.06, speed_mm_s: 40}
+    # but not before 8 % strain: the stress drops by eta x the change in rate
+    - {at_force_n: 32, not_before_strain: 0.08, speed_mm_s: 40}
   # Why 32 N (bench throughput, 2F-85 counts, 164 squeezes): at 25 N the aluminium can changes
   # speed after about two samples and K comes out 7.2 % off on average; at 32 N 2.0 %, but 3 in
   # 10,000 boxes reach 32 N only near 80 % strain (no eta: sorted as metal); from 34 N more do.
-  # Why not before 6 % strain: the aluminium can reaches 32 N at about 4 % (four samples at the
-  # 2F-85's 0.7 mm spacing, widths in 0.33 mm counts): its K came out 5-16 % off in 14 of 30
-  # grasps, noise or not; from 6 % (about 38 N on the can) 4 of 30. Softer items reach 32 N
-  # later than that and change there as before. The force limit is 60 N (not 50 N) so that
-  # the stiffest cans reach 6 % strain before it (at 50 N, 4 in 10,000 stopped there, kept no
-  # eta and were sorted as too stiff).
+  # Why not before 8 % strain: the aluminium can reaches 32 N at about 4 % strain, a handful of
+  # samples in (the 2F-85 samples every 0.44 mm here, widths in 0.33 mm counts, and its current
+  # counts are 1-1.6 N apart below 40 N): with no floor its K came out 5-16 % off in 14 of 30
+  # grasps, noise or not; from 6 % 4 of 30 (5.2-5.9 %); from 8 % none (K within 3.2 %, eta
+  # within 4.0 %; skills/tests/fast.rs). Softer items reach 32 N later than that and change
+  # there as before. The force limit is 60 N (not 50 N) so that the stiffest cans reach the
+  # floor before it (at 50 N and a 6 % floor, 4 in 10,000 stopped there, kept no eta and were
+  # sorted as too stiff).
   target_strain: 0.8             # stop the compression at this strain ...
   force_limit_n: 60              # ... or at this force, whichever comes first (2F-85: <= 63.2 N)
   early_decision: true           # ... or once the policy's answer is certain (its `decision:`)

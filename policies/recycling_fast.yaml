@@ -26,7 +26,7 @@
 made_for:
   speed_mm_s: 131.33
   speed_changes:
-    - {at_force_n: 32, not_before_strain: 0.06, speed_mm_s: 40}
+    - {at_force_n: 32, not_before_strain: 0.08, speed_mm_s: 40}
 decision:
   sigmas: 4
 

@@ -604,7 +604,7 @@ mod tests {
                 change.not_before_strain,
                 change.speed_mm_s
             ),
-            (None, Some(32.0), Some(0.06), 40.0)
+            (None, Some(32.0), Some(0.08), 40.0)
         );
         assert!(s.lift_while_squeezing && s.early_decision);
         assert_eq!(fast.blend_radius_m, 0.05);
@@ -616,7 +616,7 @@ mod tests {
         let warnings = gen3.policy_warnings(&policy);
         assert_eq!(warnings.len(), 1, "{warnings:?}");
         assert!(
-            warnings[0].contains("131.33 mm/s, then 40 mm/s from 32 N (not before strain 0.06)"),
+            warnings[0].contains("131.33 mm/s, then 40 mm/s from 32 N (not before strain 0.08)"),
             "{warnings:?}"
         );
         assert!(warnings[0].contains("1.6 mm/s"), "{warnings:?}");
@@ -628,12 +628,12 @@ mod tests {
 
     #[test]
     fn bad_speed_changes_name_their_line() {
-        let change = "{at_force_n: 32, not_before_strain: 0.06, speed_mm_s: 40}";
-        let bad = replace(FAST, change, "{not_before_strain: 0.06, speed_mm_s: 40}");
+        let change = "{at_force_n: 32, not_before_strain: 0.08, speed_mm_s: 40}";
+        let bad = replace(FAST, change, "{not_before_strain: 0.08, speed_mm_s: 40}");
         let err = CellConfig::from_yaml_str(&bad, "fast.yaml").unwrap_err();
         assert!(err.message.contains("a strain or a force"), "{err}");
-        assert_eq!(err.line, line_of(&bad, "{not_before_strain: 0.06"), "{err}");
-        let bad = replace(FAST, "not_before_strain: 0.06", "not_before_strain: 1.5");
+        assert_eq!(err.line, line_of(&bad, "{not_before_strain: 0.08"), "{err}");
+        let bad = replace(FAST, "not_before_strain: 0.08", "not_before_strain: 1.5");
         let err = CellConfig::from_yaml_str(&bad, "fast.yaml").unwrap_err();
         assert!(err.message.contains("not_before_strain"), "{err}");
         assert_eq!(err.line, line_of(&bad, "not_before_strain: 1.5"), "{err}");

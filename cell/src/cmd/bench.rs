@@ -546,7 +546,7 @@ mod tests {
         assert!((change["speed_mm_s"].as_f64().unwrap() - 40.0 * factor).abs() < 1e-9);
         assert!((change["at_force_n"].as_f64().unwrap() - 32.0 * factor).abs() < 1e-9);
         assert_eq!(
-            change["not_before_strain"], 0.06,
+            change["not_before_strain"], 0.08,
             "a strain floor is not scaled"
         );
         let slow = scaled_profile(&config.squeeze.profile, 0.01);
