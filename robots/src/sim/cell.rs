@@ -370,14 +370,24 @@ impl SimArmDevice {
             limits.joint_speed_rad_s,
             limits.joint_accel_rad_s2,
         );
-        // At rest there (the move under way has ended): a straight line, as from rest.
-        let piece = if state.velocities_rad_s.iter().all(|v| *v == 0.0) {
-            JointMove::plan_capped(self.arm.arm(), &state.positions_rad, to_rad, cap, accel)
-                .map(Piece::Line)
+        let line = |from_rad: &[f64]| {
+            JointMove::plan_capped(self.arm.arm(), from_rad, to_rad, cap, accel).map(Piece::Line)
+        };
+        // At rest there (the move under way has ended): a straight line, as from rest. A blend
+        // that no trajectory within the limits makes (a joint moving towards its limit, say)
+        // waits for the move under way instead, as a controller refusing the blend would.
+        let (blend_s, piece) = if state.velocities_rad_s.iter().all(|v| *v == 0.0) {
+            (blend_s, line(&state.positions_rad))
         } else {
-            RetargetMove::plan(self.arm.arm(), &state, to_rad, cap, accel).map(Piece::Blend)
-        }
-        .map_err(kinematics)?;
+            match RetargetMove::plan(self.arm.arm(), &state, to_rad, cap, accel) {
+                Ok(blend) => (blend_s, Ok(Piece::Blend(blend))),
+                Err(KinematicsError::NoTrajectory { .. }) => {
+                    (motion.end_s, line(self.arm.joints_rad()))
+                }
+                Err(e) => (blend_s, Err(e)),
+            }
+        };
+        let piece = piece.map_err(kinematics)?;
         // Planned: from here on the move under way changes (on an error above it runs on).
         self.arm.set_joints(to_rad).map_err(kinematics)?;
         let end_s = blend_s + piece.duration_s();
@@ -721,6 +731,60 @@ mod tests {
                 assert!(lowest > 0.25 - 0.05 - 0.005, "{device:?}: {lowest:.4} m");
             }
         }
+    }
+
+    #[test]
+    fn cycles_of_lift_and_blend_reach_every_bin_waiting_where_a_joint_limit_forbids_the_blend() {
+        // 400 picks (grasp offsets within the conveyor's 2 cm) lifted and blended into the
+        // carry to one of five bins, the arm's joints carried over from cycle to cycle (IK
+        // starts from where the arm is). Where IK puts a joint at its limit over the bin
+        // (joint_6 at 2.09 rad), no trajectory from the lift's velocities stops it there without
+        // passing it: the arm then finishes the lift and moves from rest (measured: 3 of 400).
+        let limits = MotionLimits::DEFAULT;
+        let bins = [
+            down(0.10, 0.50, 0.25),
+            down(-0.20, 0.45, 0.25),
+            down(0.10, -0.50, 0.25),
+            down(-0.20, -0.45, 0.25),
+            down(-0.40, 0.0, 0.25),
+        ];
+        let mut cell = SimCell::new(setup(Device::Robotiq2F85, &["steel_can"])).unwrap();
+        let mut x: u64 = 12345;
+        let (mut blended, mut waited) = (0, 0);
+        for _ in 0..400 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let bin = &bins[(x >> 33) as usize % bins.len()];
+            let dx = ((x >> 20) % 41) as f64 * 0.001 - 0.02;
+            let dy = ((x >> 10) % 41) as f64 * 0.001 - 0.02;
+            cell.arm
+                .move_to_pose(&down(0.45 + dx, dy, 0.25), &limits)
+                .unwrap();
+            cell.arm
+                .move_to_pose(&down(0.45 + dx, dy, 0.10), &limits)
+                .unwrap();
+            cell.arm
+                .start_move_to_pose(&down(0.45 + dx, dy, 0.25), &limits)
+                .unwrap();
+            let lift_end_s = cell.arm.moving.as_ref().unwrap().end_s;
+            cell.arm.blend(bin, 0.05, &limits).unwrap();
+            let motion = cell.arm.moving.as_ref().unwrap();
+            match motion.pieces.last().unwrap() {
+                (_, Piece::Blend(_)) => blended += 1,
+                (start_s, Piece::Line(_)) => {
+                    assert_eq!(*start_s, lift_end_s, "a line starts at rest");
+                    waited += 1;
+                }
+            }
+            cell.arm.finish_move().unwrap();
+            let reached = cell.arm.tcp_pose().unwrap();
+            assert!((reached.translation.vector - bin.translation.vector).norm() < 1e-4);
+        }
+        assert!(
+            waited >= 1 && blended >= 390,
+            "{blended} blended, {waited} waited"
+        );
     }
 
     #[test]
