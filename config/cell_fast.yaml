@@ -1,8 +1,9 @@
 # sortcell cell configuration: Kinova Gen3 (7-DoF) with a Robotiq 2F-85, sorting at speed.
 # The study's cell (config/cell.yaml) squeezes at 1.6 mm/s and sorts 0.77 objects per minute; this
 # one squeezes at the 2F-85's fastest speed, slows down part-way so that the compression alone tells
-# eta from K, stops once the policy's answer is certain, and lifts the object while it squeezes
-# (the bin is chosen before the arm leaves the pick). Measured: BENCHMARKS.md ("Fast sorting").
+# eta from K, stops once the policy's answer is certain, lifts the object while it squeezes (the
+# bin is chosen during the lift) and carries it off without stopping at the lift's top.
+# Measured: BENCHMARKS.md ("Fast sorting").
 # Paths are relative to this file's folder. The journal and the plots go to out/<cell>/ in the
 # working directory (`journal:` and `out_dir:` here, or --journal and --out, name others).
 # Every pose is a TCP pose (the 2F-85 `tool_frame`) in the arm's `base_link` frame: metres and a
