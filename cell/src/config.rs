@@ -146,7 +146,7 @@ struct SqueezeFile {
     #[serde(default)]
     speed_changes: Option<Spanned<Vec<SpeedChangeFile>>>,
     #[serde(default)]
-    lift_while_squeezing: bool,
+    lift_while_squeezing: Option<Spanned<bool>>,
     #[serde(default)]
     early_decision: bool,
     #[serde(default)]
@@ -387,7 +387,7 @@ impl CellConfig {
             )?,
             force_limit_n: within("squeeze.force_limit_n", &s.force_limit_n, &forces, " N")?,
             profile,
-            lift_while_squeezing: s.lift_while_squeezing,
+            lift_while_squeezing: s.lift_while_squeezing.as_ref().is_some_and(|l| l.value),
             early_decision: s.early_decision,
             budget_s: s
                 .budget_s
@@ -395,6 +395,19 @@ impl CellConfig {
                 .map(|b| within("squeeze.budget_s", b, &SQUEEZE_BUDGET_RANGE_S, " s"))
                 .transpose()?,
         };
+        // The wire drivers' arm moves block until the arm is there: a lift started at the grip
+        // would hold up the gripper's samples (and its stop conditions) until the lift is over.
+        if let Some(lift) = s.lift_while_squeezing.as_ref().filter(|l| l.value) {
+            if drivers.is_some() {
+                return Err(at(
+                    &lift.referenced,
+                    "squeeze.lift_while_squeezing: the drivers' arm moves block until the arm \
+                     is there, so the arm cannot lift while the gripper squeezes; only the \
+                     simulated arm can (remove `drivers:` or this line)"
+                        .to_string(),
+                ));
+            }
+        }
         let t = &raw.timeouts;
         let timeout = |key: &str, v: &Spanned<f64>| within(key, v, &TIMEOUT_RANGE_S, " s");
         let timeouts = Timeouts {
@@ -739,6 +752,31 @@ mod tests {
 
     const GOOD_DRIVERS: &str = "  time_scale: 10\n  arm: {tcp: {host: 127.0.0.2, port: 1502}}\n  \
         gripper: {rtu_over_tcp: {host: 127.0.0.3}}\n  conveyor: {tcp: {host: 127.0.0.4}}\n";
+
+    #[test]
+    fn a_wire_cell_cannot_lift_while_squeezing() {
+        let text = WIRE[0].1;
+        let at = text.find("\n  force_limit_n:").unwrap() + 1;
+        let end = at + text[at..].find('\n').unwrap() + 1;
+        let with = format!(
+            "{}  lift_while_squeezing: true\n{}",
+            &text[..end],
+            &text[end..]
+        );
+        let err = CellConfig::from_yaml_str(&with, "w.yaml").unwrap_err();
+        assert_eq!(
+            err.line,
+            line_of(&with, "lift_while_squeezing: true"),
+            "{err}"
+        );
+        assert!(
+            err.message.contains("squeeze.lift_while_squeezing") && err.message.contains("drivers"),
+            "{err}"
+        );
+        // Stated false it is fine.
+        let with = with.replace("lift_while_squeezing: true", "lift_while_squeezing: false");
+        assert!(CellConfig::from_yaml_str(&with, "w.yaml").is_ok());
+    }
 
     #[test]
     fn a_drivers_section_is_checked_per_device() {
