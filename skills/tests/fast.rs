@@ -41,7 +41,7 @@ fn fast_command(thickness_mm: f64) -> SqueezeCommand {
 /// Relative K and eta errors of one simulated fast squeeze of `object`, or `None` when its
 /// release keeps contact (the case the release already separates, not tested here) or eta times
 /// the starting rate is below 2 % of K. A fit without eta is an error of 100 %.
-fn fast_errors(object: SimObject, device: Device, noise_seed: u64) -> Option<(f64, f64)> {
+fn fast_errors(object: SimObject, device: Device, noise_seed: Option<u64>) -> Option<(f64, f64)> {
     let Law::HuntCrossley(truth) = *object.law() else {
         panic!("a Hunt-Crossley item")
     };
@@ -51,8 +51,7 @@ fn fast_errors(object: SimObject, device: Device, noise_seed: u64) -> Option<(f6
     }
     let area_mm2 = object.contact_area_mm2(device.default_pad_area_mm2());
     let cmd = fast_command(thickness_mm);
-    let (device, samples, _) =
-        simulate_object_squeeze(object, device, &cmd, Some(noise_seed)).unwrap();
+    let (device, samples, _) = simulate_object_squeeze(object, device, &cmd, noise_seed).unwrap();
     let opts = EstimateOptions {
         thickness_mm: Some(thickness_mm),
         contact_area_mm2: Some(area_mm2),
@@ -81,7 +80,7 @@ fn the_waste_set_squeezed_fast_gives_k_and_eta_apart() {
             let m = library.get(name).unwrap();
             for grasp in 0..GRASPS {
                 let object = SimObject::grasp(m, grasp);
-                if let Some((dk, deta)) = fast_errors(object, device, grasp + 1000) {
+                if let Some((dk, deta)) = fast_errors(object, device, Some(grasp + 1000)) {
                     eprintln!("{device:?} {name} {grasp} {dk:.3} {deta:.3}");
                     errors.push((name, grasp, dk, deta));
                 }
@@ -151,26 +150,59 @@ fn random_damped_items_squeezed_fast_are_recovered() {
             if !(0.05..0.5).contains(&trigger_strain) {
                 continue;
             }
-            if let Some((dk, deta)) = fast_errors(SimObject::nominal(&material), device, seed) {
+            if let Some((dk, deta)) = fast_errors(SimObject::nominal(&material), device, Some(seed))
+            {
                 checked += 1;
                 within += usize::from(dk < 0.05 && deta < 0.15);
                 worst = (worst.0.max(dk), worst.1.max(deta));
             }
         }
         eprintln!("{device:?}: {within} of {checked} within, worst {worst:?}");
-        // Measured (2026-12-22, these items): the force device 1,113 of 1,114 (the miss: K 29 %
-        // off, a soft item, K 14 kPa and n 0.42, whose 32 N change came at 29 % strain); the
-        // 2F-85's counts 1,082 of 1,085 (K 5.3-6.0 % off: two stiff, damped items, K 38-39 kPa,
-        // changing at 8-10 % strain, and a soft one, K 13 kPa and n 0.32, at 32 %).
+        // Measured (2026-12-22, these items): the force device 1,114 of 1,114 (K and eta within
+        // 0.9 %); the 2F-85's counts 1,082 of 1,085 (K 5.3-6.0 % off: two stiff, damped items,
+        // K 38-39 kPa, changing at 8-10 % strain, and a soft one, K 13 kPa and n 0.32, at 32 %).
         assert!(checked >= GENERATED / 3, "{device:?}: {checked} checked");
         let floor = match device {
-            Device::Force => 0.995,
+            Device::Force => 0.999,
             _ => 0.985,
         };
         assert!(
             within as f64 >= floor * checked as f64,
             "{device:?}: {within} of {checked} within 5 % / 15 %"
         );
+    }
+}
+
+#[test]
+fn a_soft_item_whose_release_comes_off_at_once_is_recovered_with_and_without_noise() {
+    // Found by the generated items (K 14 kPa, eta x rate 3.7 K, n 0.42, 59 mm: the 32 N change
+    // at 29 % strain, the release off the jaws within four samples). The force device's
+    // estimate was K 29 % off with one noise seed (837: a single release sample, at the
+    // opposite rate, entered the fit) and had no eta without noise (exact widths: no piece
+    // counted as straight against a width noise of 0).
+    let material = Material {
+        name: "generated".into(),
+        class: None,
+        law: Law::HuntCrossley(HuntCrossley {
+            k_pa: 13_867.546,
+            eta_pa_s: 23_232.481,
+            n: 0.41738,
+        }),
+        thickness_mm: 59.3777,
+        face_mm: None,
+        spread: Spread::NONE,
+        elastic_limit_strain: None,
+        recovery_mm_s: None,
+    };
+    for noise in [Some(837), Some(836), None] {
+        for device in [Device::Force, Device::Robotiq2F85] {
+            let (dk, deta) =
+                fast_errors(SimObject::nominal(&material), device, noise).expect("checked");
+            assert!(
+                dk < 0.05 && deta < 0.15,
+                "{device:?} {noise:?}: {dk} {deta}"
+            );
+        }
     }
 }
 

@@ -300,8 +300,16 @@ impl Curve {
                 self.strain[i] > 0.0 && !unpinned && !near_peak && !near_break && !unknown_speed
             })
             .collect();
-        let pick = |xs: &[f64]| kept.iter().map(|&i| xs[i]).collect();
+        let mut kept = kept;
         let compression = kept.partition_point(|&i| i <= self.peak);
+        // With speed segments the compression alone tells eta from K. A release that keeps
+        // fewer than MIN_FIT_SAMPLES samples is the object coming off the jaws (contact lost
+        // within a few samples), not a curve: one such sample, at the opposite rate, pulled K
+        // 29 % off on a generated item.
+        if !self.pieces.is_empty() && kept.len() - compression < super::MIN_FIT_SAMPLES {
+            kept.truncate(compression);
+        }
+        let pick = |xs: &[f64]| kept.iter().map(|&i| xs[i]).collect();
         let mut used: Vec<usize> = kept.iter().filter_map(|&i| *self.pieces.get(i)?).collect();
         used.dedup();
         FitSet {

@@ -21,6 +21,9 @@
 
 use super::ols::LineSums;
 
+/// The least width noise assumed (mm): noise-free widths (a simulation without noise) still
+/// carry rounding, and against no noise at all no piece would be straight.
+pub const MIN_WIDTH_NOISE_MM: f64 = 1e-6;
 /// Fewest samples of one piece.
 pub const MIN_SEGMENT_SAMPLES: usize = 5;
 /// Most pieces one run is cut into.
@@ -229,7 +232,7 @@ fn robust_noise_mm(widths_mm: &[f64]) -> f64 {
     }
     let mid = second.len() / 2;
     let (_, median, _) = second.select_nth_unstable_by(mid, f64::total_cmp);
-    *median / 0.6745 / 6.0_f64.sqrt()
+    (*median / 0.6745 / 6.0_f64.sqrt()).max(MIN_WIDTH_NOISE_MM)
 }
 
 #[cfg(test)]
