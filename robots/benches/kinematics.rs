@@ -1,6 +1,8 @@
 //! Kinematics speed, per call and per arm: URDF load, FK of the TCP, FK to every frame, IK from
 //! a nearby seed (the cell's usual case: from the current joints), IK from an unrelated random
-//! seed (restarts), and IK of an unreachable pose (every seed fails).
+//! seed (restarts), IK of an unreachable pose (every seed fails), and the plan of a move
+//! re-targeted while the arm moves (a lift blended into the carry: Ruckig plus the joint-range
+//! check on the sampled trajectory).
 //!
 //! Run: `cargo bench -p robots --bench kinematics`.
 
@@ -11,7 +13,7 @@ use divan::{black_box, Bencher};
 use nalgebra::{Isometry3, Translation3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use robots::kinematics::{Arm, ArmModel, JointLimits};
+use robots::kinematics::{Arm, ArmModel, JointLimits, JointMove, JointState, RetargetMove};
 
 fn main() {
     divan::main();
@@ -106,4 +108,27 @@ fn ik_unreachable(bencher: Bencher, name: &str) {
     let arm = arm(name);
     let far = Translation3::new(3.0, 0.0, 0.0) * arm.fk_tcp(arm.home_rad()).unwrap();
     bencher.bench(|| arm.ik(black_box(&far), arm.home_rad()).unwrap_err());
+}
+
+#[divan::bench(args = ARMS)]
+fn retarget_from_a_moving_state(bencher: Bencher, name: &str) {
+    // Half-way through a move from home to one configuration, re-targeted to another.
+    let arm = arm(name);
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let cases: Vec<(JointState, Vec<f64>)> = (0..64)
+        .map(|_| {
+            let to = random_joints(&arm, &mut rng);
+            let line = JointMove::plan(&arm, arm.home_rad(), &to, 3.0).unwrap();
+            (
+                line.sample(0.5 * line.duration_s()),
+                random_joints(&arm, &mut rng),
+            )
+        })
+        .collect();
+    let mut i = 0;
+    bencher.bench_local(|| {
+        let (state, to) = &cases[i % cases.len()];
+        i += 1;
+        let _ = black_box(RetargetMove::plan(&arm, state, to, f64::INFINITY, 3.0));
+    });
 }
