@@ -25,7 +25,7 @@ const WASTE: [&str; 7] = robots::sim::conveyor::WASTE_SORTING_SET;
 /// strain or 60 N.
 fn fast_command(thickness_mm: f64) -> SqueezeCommand {
     SqueezeCommand {
-        speed_mm_s: 131.33,
+        speed_mm_s: FULL_SPEED_MM_S,
         profile: SqueezeProfile::with_changes(&[SpeedChange {
             at_strain: None,
             at_force_n: Some(32.0),
@@ -38,20 +38,46 @@ fn fast_command(thickness_mm: f64) -> SqueezeCommand {
     }
 }
 
+const FULL_SPEED_MM_S: f64 = 131.33;
+
+/// The fast cell's squeeze started at `speed_mm_s` instead, its profile scaled to it
+/// ([`SqueezeProfile::scaled`], as `sortcell bench throughput` does).
+fn command_started_at(thickness_mm: f64, speed_mm_s: f64) -> SqueezeCommand {
+    let fast = fast_command(thickness_mm);
+    SqueezeCommand {
+        speed_mm_s,
+        profile: fast.profile.scaled(
+            speed_mm_s / FULL_SPEED_MM_S,
+            &Device::Robotiq2F85.speed_range_mm_s(),
+        ),
+        ..fast
+    }
+}
+
 /// Relative K and eta errors of one simulated fast squeeze of `object`, or `None` when its
 /// release keeps contact (the case the release already separates, not tested here) or eta times
 /// the starting rate is below 2 % of K. A fit without eta is an error of 100 %.
 fn fast_errors(object: SimObject, device: Device, noise_seed: Option<u64>) -> Option<(f64, f64)> {
+    let cmd = fast_command(object.thickness_mm());
+    squeeze_errors(object, device, &cmd, noise_seed)
+}
+
+/// [`fast_errors`] for the squeeze `cmd`.
+fn squeeze_errors(
+    object: SimObject,
+    device: Device,
+    cmd: &SqueezeCommand,
+    noise_seed: Option<u64>,
+) -> Option<(f64, f64)> {
     let Law::HuntCrossley(truth) = *object.law() else {
         panic!("a Hunt-Crossley item")
     };
     let thickness_mm = object.thickness_mm();
-    if truth.eta_pa_s * 131.33 / thickness_mm < 0.02 * truth.k_pa {
+    if truth.eta_pa_s * cmd.speed_mm_s / thickness_mm < 0.02 * truth.k_pa {
         return None;
     }
     let area_mm2 = object.contact_area_mm2(device.default_pad_area_mm2());
-    let cmd = fast_command(thickness_mm);
-    let (device, samples, _) = simulate_object_squeeze(object, device, &cmd, noise_seed).unwrap();
+    let (device, samples, _) = simulate_object_squeeze(object, device, cmd, noise_seed).unwrap();
     let opts = EstimateOptions {
         thickness_mm: Some(thickness_mm),
         contact_area_mm2: Some(area_mm2),
@@ -105,6 +131,55 @@ fn the_waste_set_squeezed_fast_gives_k_and_eta_apart() {
 
 const GRASPS: u64 = 30;
 
+#[test]
+fn the_waste_set_squeezed_from_slower_starts_gives_k_and_eta_apart() {
+    // The same profile started at lower speeds (the throughput bench's `profile` strategy): its
+    // speeds scale with the start, its force trigger less (SqueezeProfile::scaled). Fewer
+    // releases lose contact at once the slower the start (8 of 210 at 30 mm/s).
+    let library = MaterialLibrary::from_yaml_str(LIBRARY).unwrap();
+    for speed_mm_s in [30.0, 50.0, 80.0, 95.0, 110.0] {
+        for device in [Device::Robotiq2F85, Device::Force] {
+            let (mut checked, mut within) = (0, 0);
+            for name in WASTE {
+                let m = library.get(name).unwrap();
+                for grasp in 0..GRASPS {
+                    let object = SimObject::grasp(m, grasp);
+                    let cmd = command_started_at(object.thickness_mm(), speed_mm_s);
+                    if let Some((dk, deta)) =
+                        squeeze_errors(object, device, &cmd, Some(grasp + 1000))
+                    {
+                        checked += 1;
+                        within += usize::from(dk < 0.05 && deta < 0.15);
+                        if dk >= 0.05 || deta >= 0.15 {
+                            eprintln!("{speed_mm_s} {device:?} {name} {grasp}: {dk:.3} {deta:.3}");
+                        }
+                    }
+                }
+            }
+            eprintln!("{speed_mm_s} mm/s {device:?}: {within} of {checked}");
+            assert!(
+                checked >= 5,
+                "{speed_mm_s} mm/s {device:?}: {checked} squeezes"
+            );
+            // Measured (2026-12-22): the force device every squeeze at every start (K and eta
+            // within 0.7 %); the 2F-85's counts 8 of 8 at 30 mm/s, 90 of 90 at 50, 118 of 120 at
+            // 80 (two cans, K 5.1 and 5.4 % off), 117 of 120 at 95 (two small boxes K 5.5 and
+            // 7.9 % off, a big box that reached its change too late for an eta), 120 of 120 at
+            // 110. With the force trigger scaled like the speed (before): 6 of 7 at 30 mm/s
+            // (a big box's eta 55 % off) and 109 of 120 at 80.
+            let missed = checked - within;
+            let allowed = match device {
+                Device::Force => 0,
+                _ => 3,
+            };
+            assert!(
+                missed <= allowed,
+                "{speed_mm_s} mm/s {device:?}: {within} of {checked} within 5 % / 15 %"
+            );
+        }
+    }
+}
+
 /// Generated items per device in [`random_damped_items_squeezed_fast_are_recovered`].
 const GENERATED: usize = 1500;
 
@@ -116,7 +191,7 @@ fn damped_item((k_pa, viscous, n, thickness_mm): (f64, f64, f64, f64)) -> Materi
         class: None,
         law: Law::HuntCrossley(HuntCrossley {
             k_pa,
-            eta_pa_s: viscous * k_pa * thickness_mm / 131.33,
+            eta_pa_s: viscous * k_pa * thickness_mm / FULL_SPEED_MM_S,
             n,
         }),
         thickness_mm,
@@ -145,7 +220,7 @@ fn random_damped_items_squeezed_fast_are_recovered() {
             // The fast piece needs room before the force reaches 32 N, and the slow piece
             // after it before 80 % strain.
             let area_m2 = device.default_pad_area_mm2() * 1e-6;
-            let fast_stress_pa = hc.k_pa + hc.eta_pa_s * 131.33 / material.thickness_mm;
+            let fast_stress_pa = hc.k_pa + hc.eta_pa_s * FULL_SPEED_MM_S / material.thickness_mm;
             let trigger_strain = (32.0 / (fast_stress_pa * area_m2)).powf(1.0 / hc.n);
             if !(0.05..0.5).contains(&trigger_strain) {
                 continue;

@@ -5,9 +5,10 @@
 //! - `constant`: the config's squeeze at that constant speed, no early decision, no lift while
 //!   squeezing: the study's method at another speed;
 //! - `profile`: the config's strategy at that starting speed: its speed changes (their speeds
-//!   and force triggers scaled by the same factor, the speeds within the 2F-85's 1.6-131.33
-//!   mm/s: a damped item's force at a given strain grows about with the rate), its early
-//!   decision and its lift while squeezing (only when the config has any of them).
+//!   scaled by the same factor within the 2F-85's 1.6-131.33 mm/s, their force triggers by the
+//!   factor to the power 0.7: a damped item's force at a given strain falls with the rate, but
+//!   more slowly; see `SqueezeProfile::scaled`), its early decision and its lift while
+//!   squeezing (only when the config has any of them).
 //!
 //! The table lists every run; the frontier is the runs no other run beats on both accuracy and
 //! objects per minute. The output folder gets `throughput.csv`, `throughput.svg` and `.png` (accuracy
@@ -21,7 +22,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Args as ClapArgs, Subcommand};
-use robots::device::{robotiq_2f85, Device, SqueezeCommand, SqueezeProfile, StopCondition};
+use robots::device::{Device, SqueezeCommand, SqueezeProfile, StopCondition};
 use robots::sim::conveyor::WASTE_SORTING_SET;
 use robots::sim::material::{Law, MaterialLibrary};
 use robots::sim::object::SimObject;
@@ -483,19 +484,10 @@ pub fn estimator_errors(
     Ok(rows)
 }
 
-/// `profile` with every change's speed and force trigger scaled by `factor`, the speeds within
-/// the 2F-85's calibrated range (strains stay: they do not depend on the speed).
+/// `profile` for a squeeze started `factor` times as fast ([`SqueezeProfile::scaled`]), the
+/// speeds within the 2F-85's calibrated range.
 pub fn scaled_profile(profile: &SqueezeProfile, factor: f64) -> SqueezeProfile {
-    let (lo, hi) = (
-        robotiq_2f85::SPEED_TABLE[0].1,
-        robotiq_2f85::SPEED_TABLE[robotiq_2f85::SPEED_TABLE.len() - 1].1,
-    );
-    let mut scaled = *profile;
-    for c in scaled.changes.iter_mut().flatten() {
-        c.speed_mm_s = (c.speed_mm_s * factor).clamp(lo, hi);
-        c.at_force_n = c.at_force_n.map(|f| f * factor);
-    }
-    scaled
+    profile.scaled(factor, &Device::Robotiq2F85.speed_range_mm_s())
 }
 
 #[cfg(test)]
@@ -544,7 +536,8 @@ mod tests {
         let change = &runs[1].1["speed_changes"][0];
         let factor = 30.0 / 131.33;
         assert!((change["speed_mm_s"].as_f64().unwrap() - 40.0 * factor).abs() < 1e-9);
-        assert!((change["at_force_n"].as_f64().unwrap() - 32.0 * factor).abs() < 1e-9);
+        let force_n = 32.0 * factor.powf(robots::device::FORCE_TRIGGER_SPEED_EXPONENT);
+        assert!((change["at_force_n"].as_f64().unwrap() - force_n).abs() < 1e-9);
         assert_eq!(
             change["not_before_strain"], 0.08,
             "a strain floor is not scaled"

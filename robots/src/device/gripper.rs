@@ -27,6 +27,7 @@
 
 use super::error::DeviceError;
 use super::{Device, RawSample};
+use std::ops::RangeInclusive;
 
 /// When to stop compressing (the first condition that holds wins; at least one must be set).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,6 +53,15 @@ impl StopCondition {
 
 /// Most speed changes one [`SqueezeProfile`] holds.
 pub const MAX_SPEED_CHANGES: usize = 2;
+
+/// How a force trigger follows the starting speed in [`SqueezeProfile::scaled`]: times the
+/// speed factor to this power. At a given strain the force is strain^n x area x (K + eta x
+/// rate): for a damped item (eta x rate 1-4 x K at the 2F-85's 131 mm/s) it falls with the
+/// speed, but more slowly than the speed, so a trigger scaled with the speed itself comes at a
+/// smaller strain, where the viscous step of the change is a count or two of the 2F-85's
+/// current (a big box at 30 mm/s: 2.9 N, eta 55 % off). Chosen on the waste set (7 items x 30
+/// grasps, 2F-85 counts, 30-131 mm/s starts): 0.7 did best of 0.3 to 1.0.
+pub const FORCE_TRIGGER_SPEED_EXPONENT: f64 = 0.7;
 
 /// A change of the closing speed part-way through a compression.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -118,6 +128,21 @@ impl SqueezeProfile {
     /// The opening speed: the fastest of the profile.
     pub fn opening_speed_mm_s(&self, initial_mm_s: f64) -> f64 {
         self.speeds_mm_s(initial_mm_s).fold(0.0, f64::max)
+    }
+
+    /// This profile for a squeeze started `factor` times as fast: every change's speed times
+    /// `factor` (within `speeds_mm_s`, the device's range), every force trigger times
+    /// `factor` ^ [`FORCE_TRIGGER_SPEED_EXPONENT`], strains as they are (they do not depend on
+    /// the speed).
+    pub fn scaled(&self, factor: f64, speeds_mm_s: &RangeInclusive<f64>) -> SqueezeProfile {
+        let mut scaled = *self;
+        for c in scaled.changes.iter_mut().flatten() {
+            c.speed_mm_s = (c.speed_mm_s * factor).clamp(*speeds_mm_s.start(), *speeds_mm_s.end());
+            c.at_force_n = c
+                .at_force_n
+                .map(|f| f * factor.powf(FORCE_TRIGGER_SPEED_EXPONENT));
+        }
+        scaled
     }
 
     /// Checks the changes (see the type doc); `device` names the device in the error.
@@ -484,6 +509,26 @@ mod tests {
         assert!(cmd(1.6, Some(0.8), None)
             .require_constant_speed("rg6")
             .is_ok());
+    }
+
+    #[test]
+    fn a_scaled_profile_scales_speeds_within_the_range_and_forces_less_than_the_speed() {
+        let profile = SqueezeProfile::with_changes(&[SpeedChange {
+            at_strain: Some(0.55),
+            at_force_n: Some(32.0),
+            not_before_strain: Some(0.08),
+            speed_mm_s: 40.0,
+        }])
+        .unwrap();
+        let factor: f64 = 30.0 / 131.33;
+        let c = profile.scaled(factor, &(1.6..=131.33)).changes[0].unwrap();
+        assert!((c.speed_mm_s - 40.0 * factor).abs() < 1e-12);
+        // 32 N x 0.228^0.7 = 11.38 N: between the speed-scaled 7.3 N and the unscaled 32 N.
+        assert!((c.at_force_n.unwrap() - 11.38).abs() < 0.01, "{c:?}");
+        assert_eq!((c.at_strain, c.not_before_strain), (Some(0.55), Some(0.08)));
+        let slow = profile.scaled(0.01, &(1.6..=131.33)).changes[0].unwrap();
+        assert_eq!(slow.speed_mm_s, 1.6, "clamped to the range");
+        assert_eq!(profile.scaled(1.0, &(1.6..=131.33)), profile);
     }
 
     #[test]

@@ -34,7 +34,8 @@ pub use error::DeviceError;
 pub use force_sensor::{ForceSensor, Wrench};
 pub use gripper::{
     never_release, Gripper, JawMove, ProfileFollower, SpeedChange, SqueezeCommand, SqueezeControl,
-    SqueezeProfile, SqueezeReport, StopCondition, StopReason, MAX_SPEED_CHANGES,
+    SqueezeProfile, SqueezeReport, StopCondition, StopReason, FORCE_TRIGGER_SPEED_EXPONENT,
+    MAX_SPEED_CHANGES,
 };
 
 /// One reading of a squeeze as the device reports it.

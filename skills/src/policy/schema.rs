@@ -89,23 +89,29 @@ impl MadeFor {
 }
 
 impl std::fmt::Display for MadeFor {
-    /// `131.33 mm/s, then 30 mm/s from strain 0.3 or 30 N`.
+    /// `131.33 mm/s, then 30 mm/s from strain 0.3 or 30 N` (at most three decimals).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} mm/s", self.speed_mm_s)?;
+        write!(f, "{} mm/s", short(self.speed_mm_s))?;
         for c in self.profile.changes() {
-            write!(f, ", then {} mm/s from", c.speed_mm_s)?;
+            write!(f, ", then {} mm/s from", short(c.speed_mm_s))?;
             match (c.at_strain, c.at_force_n) {
-                (Some(e), Some(n)) => write!(f, " strain {e} or {n} N")?,
-                (Some(e), None) => write!(f, " strain {e}")?,
-                (None, Some(n)) => write!(f, " {n} N")?,
+                (Some(e), Some(n)) => write!(f, " strain {} or {} N", short(e), short(n))?,
+                (Some(e), None) => write!(f, " strain {}", short(e))?,
+                (None, Some(n)) => write!(f, " {} N", short(n))?,
                 (None, None) => {}
             }
             if let Some(e) = c.not_before_strain {
-                write!(f, " (not before strain {e})")?;
+                write!(f, " (not before strain {})", short(e))?;
             }
         }
         Ok(())
     }
+}
+
+/// `x` with at most three decimals and no trailing zeros (`9.137`, `40`).
+fn short(x: f64) -> String {
+    let text = format!("{x:.3}");
+    text.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// How sure a decision during a squeeze must be (YAML `decision:`): the estimate's interval is

@@ -631,6 +631,15 @@ classes:
             made_for.to_string(),
             "131.33 mm/s, then 30 mm/s from strain 0.3 or 30 N"
         );
+        let scaled = MadeFor {
+            speed_mm_s: 30.0,
+            profile: profile.scaled(30.0 / 131.33, &(1.6..=131.33)),
+        };
+        assert_eq!(
+            scaled.to_string(),
+            "30 mm/s, then 6.853 mm/s from strain 0.3 or 10.672 N",
+            "at most three decimals"
+        );
         assert_eq!(policy.decision(), Some(&Decision { sigmas: 4.0 }));
         assert_eq!(Policy::from_yaml_str(BASE).unwrap().decision(), None);
 
