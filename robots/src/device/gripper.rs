@@ -58,9 +58,10 @@ pub const MAX_SPEED_CHANGES: usize = 2;
 /// speed factor to this power. At a given strain the force is strain^n x area x (K + eta x
 /// rate): for a damped item (eta x rate 1-4 x K at the 2F-85's 131 mm/s) it falls with the
 /// speed, but more slowly than the speed, so a trigger scaled with the speed itself comes at a
-/// smaller strain, where the viscous step of the change is a count or two of the 2F-85's
-/// current (a big box at 30 mm/s: 2.9 N, eta 55 % off). Chosen on the waste set (7 items x 30
-/// grasps, 2F-85 counts, 30-131 mm/s starts): 0.7 did best of 0.3 to 1.0.
+/// smaller strain and leaves a short fast piece across few of the 2F-85's current counts (a
+/// big box started at 30 mm/s changed at 8 % strain and its eta came out up to 55 % off; with
+/// 0.7 it changes at 16 %, up to 16 % off). Chosen on the waste set (7 items x 30 grasps, the
+/// 2F-85's counts, 30-131 mm/s starts): 0.7 did best of 0.3, 0.5, 0.6, 0.7, 0.8 and 1.0.
 pub const FORCE_TRIGGER_SPEED_EXPONENT: f64 = 0.7;
 
 /// A change of the closing speed part-way through a compression.
