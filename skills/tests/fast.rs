@@ -204,9 +204,28 @@ fn damped_item((k_pa, viscous, n, thickness_mm): (f64, f64, f64, f64)) -> Materi
 
 #[test]
 fn random_damped_items_squeezed_fast_are_recovered() {
-    // Generate (deterministically: the same items every run), squeeze, fit, compare with the
-    // truth. Counted rather than asserted per item: measured on these items, a few per
-    // thousand miss on either device (below), so a per-item property would fail at random.
+    // Measured (2026-12-22, these items): the force device 1,114 of 1,114 (K and eta within
+    // 0.9 %); the 2F-85's counts 1,082 of 1,085 (K 5.3-6.0 % off: two stiff, damped items,
+    // K 38-39 kPa, changing at 8-10 % strain, and a soft one, K 13 kPa and n 0.32, at 32 %).
+    recover_generated_items(FULL_SPEED_MM_S, 0.985);
+}
+
+#[test]
+fn random_damped_items_squeezed_from_80_mm_s_are_recovered() {
+    // The profile started at 80 mm/s (scaled as the throughput bench does). Measured
+    // (2026-12-22, these items): the force device 913 of 913 (K and eta within 0.9 %); the
+    // 2F-85's counts 878 of 915 (96.0 %; worst K 12 % and eta 20 % off). At 80 mm/s the
+    // simulated 2F-85 samples every 4.4 ms, 0.35 mm of travel: about one 0.33 mm position
+    // count per sample, where at 131.33 mm/s it is about two.
+    recover_generated_items(80.0, 0.955);
+}
+
+/// Generates [`GENERATED`] damped items per device (deterministically: the same items every
+/// run), squeezes each with the fast profile started at `speed_mm_s`, fits, compares with the
+/// truth. Counted rather than asserted per item: a few per thousand miss on the 2F-85's counts
+/// (see the callers), so a per-item property would fail at random. At least 99.9 % on the force
+/// device must be within 5 % (K) / 15 % (eta), at least `floor_2f85` on the 2F-85's counts.
+fn recover_generated_items(speed_mm_s: f64, floor_2f85: f64) {
     let items = (1.2e4f64..4.5e4, 1.0f64..4.0, 0.3f64..0.8, 45.0f64..80.0);
     let mut runner = TestRunner::deterministic();
     for device in [Device::Force, Device::Robotiq2F85] {
@@ -217,33 +236,31 @@ fn random_damped_items_squeezed_fast_are_recovered() {
             let Law::HuntCrossley(hc) = material.law else {
                 unreachable!("a Hunt-Crossley item")
             };
-            // The fast piece needs room before the force reaches 32 N, and the slow piece
-            // after it before 80 % strain.
+            // The fast piece needs room before the force reaches 32 N (at full speed), and the
+            // slow piece after it before 80 % strain.
             let area_m2 = device.default_pad_area_mm2() * 1e-6;
             let fast_stress_pa = hc.k_pa + hc.eta_pa_s * FULL_SPEED_MM_S / material.thickness_mm;
             let trigger_strain = (32.0 / (fast_stress_pa * area_m2)).powf(1.0 / hc.n);
             if !(0.05..0.5).contains(&trigger_strain) {
                 continue;
             }
-            if let Some((dk, deta)) = fast_errors(SimObject::nominal(&material), device, Some(seed))
-            {
+            let object = SimObject::nominal(&material);
+            let cmd = command_started_at(object.thickness_mm(), speed_mm_s);
+            if let Some((dk, deta)) = squeeze_errors(object, device, &cmd, Some(seed)) {
                 checked += 1;
                 within += usize::from(dk < 0.05 && deta < 0.15);
                 worst = (worst.0.max(dk), worst.1.max(deta));
             }
         }
-        eprintln!("{device:?}: {within} of {checked} within, worst {worst:?}");
-        // Measured (2026-12-22, these items): the force device 1,114 of 1,114 (K and eta within
-        // 0.9 %); the 2F-85's counts 1,082 of 1,085 (K 5.3-6.0 % off: two stiff, damped items,
-        // K 38-39 kPa, changing at 8-10 % strain, and a soft one, K 13 kPa and n 0.32, at 32 %).
-        assert!(checked >= GENERATED / 3, "{device:?}: {checked} checked");
+        eprintln!("{speed_mm_s} mm/s {device:?}: {within} of {checked} within, worst {worst:?}");
+        assert!(checked >= GENERATED / 4, "{device:?}: {checked} checked");
         let floor = match device {
             Device::Force => 0.999,
-            _ => 0.985,
+            _ => floor_2f85,
         };
         assert!(
             within as f64 >= floor * checked as f64,
-            "{device:?}: {within} of {checked} within 5 % / 15 %"
+            "{speed_mm_s} mm/s {device:?}: {within} of {checked} within 5 % / 15 %"
         );
     }
 }
