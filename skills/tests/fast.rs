@@ -214,9 +214,9 @@ fn random_damped_items_squeezed_fast_are_recovered() {
 fn random_damped_items_squeezed_from_80_mm_s_are_recovered() {
     // The profile started at 80 mm/s (scaled as the throughput bench does). Measured
     // (2026-12-22, these items): the force device 913 of 913 (K and eta within 0.9 %); the
-    // 2F-85's counts 878 of 915 (96.0 %; worst K 12 % and eta 20 % off). At 80 mm/s the
-    // simulated 2F-85 samples every 4.4 ms, 0.35 mm of travel: about one 0.33 mm position
-    // count per sample, where at 131.33 mm/s it is about two.
+    // 2F-85's counts 878 of 915 (96.0 %; worst K 12 % and eta 20 % off). From an 80 mm/s
+    // start the simulated 2F-85 samples every 4.23 ms, 0.34 mm of travel: within 1.5 % of one
+    // 0.33 mm position count per sample (BENCHMARKS.md: the misses against the start).
     recover_generated_items(80.0, 0.955);
 }
 
