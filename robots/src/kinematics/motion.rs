@@ -35,6 +35,31 @@ pub struct JointMove {
     duration_s: f64,
 }
 
+/// Checks a joint move's inputs: the speed cap positive (infinite: none), the acceleration
+/// limit positive and finite, both ends inside the joints' limits.
+pub(super) fn check_move(
+    arm: &Arm,
+    from_rad: &[f64],
+    to_rad: &[f64],
+    speed_cap_rad_s: f64,
+    accel_limit_rad_s2: f64,
+) -> Result<(), KinematicsError> {
+    if speed_cap_rad_s.is_nan() || speed_cap_rad_s <= 0.0 {
+        return Err(KinematicsError::InvalidParameter {
+            what: "joint speed cap (rad/s)",
+            value: speed_cap_rad_s,
+        });
+    }
+    if !(accel_limit_rad_s2.is_finite() && accel_limit_rad_s2 > 0.0) {
+        return Err(KinematicsError::InvalidParameter {
+            what: "joint acceleration limit (rad/s^2)",
+            value: accel_limit_rad_s2,
+        });
+    }
+    arm.check_within_limits(from_rad)?;
+    arm.check_within_limits(to_rad)
+}
+
 impl JointMove {
     /// Plans the move `from_rad` -> `to_rad` for `arm` (both inside its limits) with joint
     /// acceleration limit `accel_limit_rad_s2` and each joint's published velocity limit.
@@ -56,20 +81,7 @@ impl JointMove {
         speed_cap_rad_s: f64,
         accel_limit_rad_s2: f64,
     ) -> Result<JointMove, KinematicsError> {
-        if speed_cap_rad_s.is_nan() || speed_cap_rad_s <= 0.0 {
-            return Err(KinematicsError::InvalidParameter {
-                what: "joint speed cap (rad/s)",
-                value: speed_cap_rad_s,
-            });
-        }
-        if !(accel_limit_rad_s2.is_finite() && accel_limit_rad_s2 > 0.0) {
-            return Err(KinematicsError::InvalidParameter {
-                what: "joint acceleration limit (rad/s^2)",
-                value: accel_limit_rad_s2,
-            });
-        }
-        arm.check_within_limits(from_rad)?;
-        arm.check_within_limits(to_rad)?;
+        check_move(arm, from_rad, to_rad, speed_cap_rad_s, accel_limit_rad_s2)?;
         let delta_rad: Vec<f64> = to_rad.iter().zip(from_rad).map(|(t, f)| t - f).collect();
         // Path-parameter limits: every joint j needs rate * |d_j| <= v_j, accel * |d_j| <= a.
         let mut peak_rate_per_s = f64::INFINITY;

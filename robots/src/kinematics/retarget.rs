@@ -15,7 +15,7 @@ use rsruckig::prelude::{
 };
 
 use super::arm::{Arm, JointLimits};
-use super::motion::JointState;
+use super::motion::{check_move, JointState};
 use super::KinematicsError;
 
 /// How far past a position limit a trajectory's extreme may lie (rounding), rad.
@@ -44,20 +44,13 @@ impl RetargetMove {
         speed_cap_rad_s: f64,
         accel_limit_rad_s2: f64,
     ) -> Result<RetargetMove, KinematicsError> {
-        if speed_cap_rad_s.is_nan() || speed_cap_rad_s <= 0.0 {
-            return Err(KinematicsError::InvalidParameter {
-                what: "joint speed cap (rad/s)",
-                value: speed_cap_rad_s,
-            });
-        }
-        if !(accel_limit_rad_s2.is_finite() && accel_limit_rad_s2 > 0.0) {
-            return Err(KinematicsError::InvalidParameter {
-                what: "joint acceleration limit (rad/s^2)",
-                value: accel_limit_rad_s2,
-            });
-        }
-        arm.check_within_limits(&from.positions_rad)?;
-        arm.check_within_limits(to_rad)?;
+        check_move(
+            arm,
+            &from.positions_rad,
+            to_rad,
+            speed_cap_rad_s,
+            accel_limit_rad_s2,
+        )?;
         let dof = arm.dof();
         if from.velocities_rad_s.len() != dof {
             return Err(KinematicsError::JointCount {

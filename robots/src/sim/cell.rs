@@ -265,6 +265,13 @@ impl SimArmDevice {
         Ok(report)
     }
 
+    /// Puts `piece` under way from now and waits for it.
+    fn run(&mut self, piece: JointMove) -> Result<MoveReport, DeviceError> {
+        let report = self.started(piece)?;
+        self.finish_move()?;
+        Ok(report)
+    }
+
     fn check_pose(&self, base_from_tcp: &Isometry3<f64>) -> Result<(), DeviceError> {
         let finite = base_from_tcp
             .translation
@@ -439,9 +446,7 @@ impl RobotArm for SimArmDevice {
                 limits.joint_accel_rad_s2,
             )
             .map_err(|e| kinematics_error(&self.name, e))?;
-        let report = self.started(planned.joint_move)?;
-        self.finish_move()?;
-        Ok(report)
+        self.run(planned.joint_move)
     }
 
     fn move_to_pose(
@@ -450,9 +455,7 @@ impl RobotArm for SimArmDevice {
         limits: &MotionLimits,
     ) -> Result<MoveReport, DeviceError> {
         let planned = self.plan_to_pose(base_from_tcp, limits)?;
-        let report = self.started(planned)?;
-        self.finish_move()?;
-        Ok(report)
+        self.run(planned)
     }
 
     fn stop(&mut self) -> Result<(), DeviceError> {

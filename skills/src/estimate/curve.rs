@@ -286,7 +286,7 @@ impl Curve {
     /// The viscoelastic fit samples: in contact, strain > 0, pinned (if [`Curve::pinned`] says),
     /// and (with a rate) farther than `guard` samples from the peak and from every speed change.
     pub fn fit_set(&self) -> FitSet {
-        let kept: Vec<usize> = (0..self.strain.len())
+        let mut kept: Vec<usize> = (0..self.strain.len())
             .filter(|&i| {
                 let unpinned = self.pinned.as_ref().is_some_and(|p| !p[i]);
                 let near_peak = self.rate_per_s.is_some() && i.abs_diff(self.peak) <= self.guard;
@@ -300,7 +300,6 @@ impl Curve {
                 self.strain[i] > 0.0 && !unpinned && !near_peak && !near_break && !unknown_speed
             })
             .collect();
-        let mut kept = kept;
         let compression = kept.partition_point(|&i| i <= self.peak);
         // With speed segments the compression alone tells eta from K. A release that keeps
         // fewer than MIN_FIT_SAMPLES samples is the object coming off the jaws (contact lost
